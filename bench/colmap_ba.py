@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from aerotri_core import rotation
+from aerotri_core.geometry import rotation
 
 from .problem import Layout
 

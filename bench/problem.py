@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from aerotri_core.bundle import BundleProblem, BundleStart, collinearity
+from aerotri_core.bundle.solver import BundleProblem, BundleStart, collinearity
 
 FIXED_CONTROL_SIGMA_M = 1e-6
 
@@ -37,16 +37,16 @@ FIXED_CONTROL_SIGMA_M = 1e-6
 def prepare(project_path) -> tuple[BundleProblem, BundleStart, dict]:
     """The problem and start values ``pipeline.run(method="bundle")`` gives ``bundle.adjust``."""
     from aerotri_core import pipeline
-    from aerotri_core.bundle_link import problem_from, start_from
-    from aerotri_core.frames import LocalFrame, project_origin
+    from aerotri_core.bundle.link import problem_from, start_from
+    from aerotri_core.geometry.frames import LocalFrame, project_origin
     from aerotri_core.project import read_project
-    from aerotri_core.refine import refine
+    from aerotri_core.imaging.refine import refine
 
     project = read_project(project_path, "bundle")
     refined = refine(project)
     frame = LocalFrame(project.crs, project_origin(project.control.enh))
     control = pipeline.local_control(project, frame, None)
-    prog = pipeline._Progress(None, None)
+    prog = pipeline.Progress(None, None)
     if hasattr(pipeline, "strip_method"):  # the pipeline's own steps 3-7 (method bundle: no polynomial)
         _, ground, _, control, _ = pipeline.strip_method(project, refined, frame, control, prog)
     else:  # older core: the same steps inline

@@ -46,7 +46,7 @@ NEW_CONDITION = ("noise = 1e-12 * max(cost, 1.0)  # rounding of the sum of squar
 
 def patched_iterate():
     """``bundle._iterate`` with the one condition replaced (built from the installed source)."""
-    from aerotri_core import bundle
+    from aerotri_core.bundle import solver as bundle
 
     src = textwrap.dedent(inspect.getsource(bundle._iterate))
     if src.count(OLD_CONDITION) != 1:
@@ -58,7 +58,7 @@ def patched_iterate():
 
 def check_iterate(npz_or_block=20) -> dict:
     """Same solution, fewer factorisations: original vs patched on a simulated block."""
-    from aerotri_core import bundle
+    from aerotri_core.bundle import solver as bundle
 
     prob, start = _block_problem(npz_or_block)
     counts = {"n": 0}
@@ -144,7 +144,7 @@ def _timed(fn) -> float:
 
 # merged into the core (aerotri_core.polynomial.nearest_station); the check below still holds it
 # to the quadratic argmin it replaced
-from aerotri_core.polynomial import nearest_station  # noqa: E402
+from aerotri_core.elassal.polynomial import nearest_station  # noqa: E402
 
 
 def check_nearest_station(n_photos=1000, points=12000, seed=0) -> dict:
@@ -178,7 +178,7 @@ def _tmpdir():
 
 
 def _block_problem(n):
-    from aerotri_core.simulate import simulate
+    from aerotri_core.simulation.simulate import simulate
 
     from . import problem
     from .workloads import Workload
@@ -193,7 +193,7 @@ def _block_problem(n):
 
 
 def _strip_project(n):
-    from aerotri_core.simulate import simulate
+    from aerotri_core.simulation.simulate import simulate
 
     from .workloads import Workload, long_strips
 

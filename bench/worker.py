@@ -47,7 +47,7 @@ class Peak:
 
 
 def generate(spec: dict) -> dict:
-    from aerotri_core.simulate import simulate
+    from aerotri_core.simulation.simulate import simulate
 
     from .workloads import Workload, long_strips
 
@@ -64,8 +64,9 @@ def generate(spec: dict) -> dict:
 
 def strip(spec: dict) -> dict:
     """pipeline.run(method="strip"), the relative-orientation stage split into its parts."""
-    from aerotri_core import pipeline, relative
-    from aerotri_core import strip as strip_mod
+    from aerotri_core import pipeline
+    from aerotri_core.elassal import relative
+    from aerotri_core.elassal import cantilever as strip_mod
 
     timers = {"relative_orientation": 0.0, "model_coordinates": 0.0}
 
@@ -132,7 +133,7 @@ def bundle_pipeline(spec: dict) -> dict:
 
 
 def _adjust(spec: dict, fixed: bool) -> dict:
-    from aerotri_core.bundle import BundleOptions, adjust
+    from aerotri_core.bundle.solver import BundleOptions, adjust
 
     from . import problem
 

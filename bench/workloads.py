@@ -34,7 +34,7 @@ class Workload:
         return self.n_photos * self.n_strips
 
     def options(self):
-        from aerotri_core.simulate import SimOptions
+        from aerotri_core.simulation.simulate import SimOptions
 
         common = dict(camera="digital", noise_um=3.0, seed=1, n_photos=self.n_photos, n_strips=self.n_strips)
         if self.kind == "strip":
@@ -89,7 +89,7 @@ def select(quick: bool, only: list[str] | None) -> list[Workload]:
 @contextlib.contextmanager
 def long_strips():
     """Let the simulator fly strips of more than 999 photos (its validation only; same physics)."""
-    from aerotri_core import simulate as sim
+    from aerotri_core.simulation import simulate as sim
 
     original = sim._check
 

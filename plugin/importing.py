@@ -14,7 +14,7 @@ import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .aerotri_core import importers
+from .aerotri_core.formats import importers
 
 FORMATS = {"odm": "OpenDroneMap", "dbat": "DBAT / PhotoModeler", "gcpcsv": "GCP CSV"}
 

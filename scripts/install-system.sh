@@ -3,7 +3,8 @@
 # matplotlib, Chromium for looking at reports). Idempotent; does nothing when all are there.
 set -euo pipefail
 pkgs=(qgis python3-qgis qgis-providers xvfb xauth chromium python3-venv python3-pip python3-numpy
-      python3-scipy python3-pyproj python3-matplotlib python3-geographiclib)
+      python3-scipy python3-pyproj python3-matplotlib python3-geographiclib python3-gdal gdal-bin
+      python3-opencv)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

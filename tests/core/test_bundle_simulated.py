@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aerotri_core import run
-from aerotri_core.simulate import SimOptions, simulate
+from aerotri_core.simulation.simulate import SimOptions, simulate
 
 
 def truth_errors(solution, d: Path, kind: str = "CHECK") -> np.ndarray:

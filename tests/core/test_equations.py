@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
-from aerotri_core import absolute, relative, rotation
+from aerotri_core.elassal import absolute
+from aerotri_core.elassal import relative
+from aerotri_core.geometry import rotation
 from aerotri_core.errors import SolutionError
-from aerotri_core.intersect import midpoints
+from aerotri_core.elassal.intersect import midpoints
 
 RNG = np.random.default_rng(20261213)
 

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from aerotri_core import run
 from aerotri_core.errors import AerotriError, InputError
 from aerotri_core.project import read_project
-from aerotri_core.tables import read_table
+from aerotri_core.project.tables import read_table
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "resources" / "sample"

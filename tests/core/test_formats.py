@@ -19,9 +19,10 @@ import numpy as np
 import pytest
 from pyproj import CRS, Transformer
 
-from aerotri_core import rotation, run, write_outputs
+from aerotri_core import run, write_outputs
+from aerotri_core.geometry import rotation
 from aerotri_core.errors import InputError
-from aerotri_core.exporters import (
+from aerotri_core.formats.exporters import (
     applanix_text,
     grid_angles_deg,
     odm_geo_text,
@@ -34,13 +35,13 @@ from aerotri_core.exporters import (
     write_odm_geo,
     write_orthority,
 )
-from aerotri_core.exporters import main as export_main
-from aerotri_core.frames import project_origin
-from aerotri_core.importers import main as import_main
-from aerotri_core.importers import read_geo_txt, utm_crs_for
+from aerotri_core.formats.exporters import main as export_main
+from aerotri_core.geometry.frames import project_origin
+from aerotri_core.formats.importers import main as import_main
+from aerotri_core.formats.importers import read_geo_txt, utm_crs_for
 from aerotri_core.project import Camera, CameraKind, read_project
-from aerotri_core.refine import decentering_mm, radial_distortion_mm
-from aerotri_core.simulate import SimOptions, simulate
+from aerotri_core.imaging.refine import decentering_mm, radial_distortion_mm
+from aerotri_core.simulation.simulate import SimOptions, simulate
 from aerotri_core.solution import Solution
 
 if sys.version_info >= (3, 11):

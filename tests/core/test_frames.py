@@ -4,8 +4,8 @@ import numpy as np
 import pyproj
 import pytest
 
-from aerotri_core.frames import LocalFrame
-from aerotri_core.geocentric import Geocentric, LocalCartesian
+from aerotri_core.geometry.frames import LocalFrame
+from aerotri_core.geometry.geocentric import Geocentric, LocalCartesian
 
 RNG = np.random.default_rng(11)
 WGS84 = Geocentric(6378137.0, 1 / 298.257223563)

@@ -5,8 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from aerotri_core.planning import evaluate
-from aerotri_core.simulate import SimOptions, simulate
+from aerotri_core.simulation.planning import evaluate
+from aerotri_core.simulation.simulate import SimOptions, simulate
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -16,11 +16,11 @@ import pytest
 
 from aerotri_core import pipeline as pl
 from aerotri_core.errors import SolutionError
-from aerotri_core.frames import LocalFrame, project_origin
-from aerotri_core.polynomial import PolyControl, StripPoints, adjust, adjust_ground, control_from, report
+from aerotri_core.geometry.frames import LocalFrame, project_origin
+from aerotri_core.elassal.polynomial import PolyControl, StripPoints, adjust, adjust_ground, control_from, report
 from aerotri_core.project import read_project
-from aerotri_core.refine import refine
-from aerotri_core.simulate import SimOptions, simulate
+from aerotri_core.imaging.refine import refine
+from aerotri_core.simulation.simulate import SimOptions, simulate
 
 SCALE_M = 5000.0  # the synthetic deformations are polynomials in (x + i y) / SCALE_M
 
@@ -216,19 +216,11 @@ def triangulate(options: SimOptions, out, degree=None) -> Triangulated:
     refined = refine(project)
     frame = LocalFrame(project.crs, project_origin(project.control.enh))
     control = pl.local_control(project, frame, None)
-    strips = pl.form_strips(project, refined, pl._Progress(None, None))
-    transforms: dict = {}
-    merge = pl.merge_strips
-
-    def capture(strips_, transforms_, placed):
-        transforms.update(transforms_)
-        return merge(strips_, transforms_, placed)
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(pl, "merge_strips", capture)
-        ground, _ = pl.orient_strips(project, strips, control)
-        control = pl.local_control(project, frame, ground)
-        ground, _ = pl.orient_strips(project, strips, control)
+    strips = pl.form_strips(project, refined, pl.Progress(None, None))
+    ground, _ = pl.orient_strips(project, strips, control)
+    control = pl.local_control(project, frame, ground)
+    ground, _ = pl.orient_strips(project, strips, control)
+    transforms = ground.transforms
     poly_ground, result = adjust_ground(ground, strips, transforms, control, degree)
     with open(sim.truth_points_path, newline="") as f:
         enh = {r["point"]: [float(r[c]) for c in "ENH"] for r in csv.DictReader(f)}
@@ -330,7 +322,7 @@ def test_c_explicit_degree_3_in_the_edge_controlled_block_names_the_strip(block3
 
 @pytest.mark.parametrize("n", [1, 2, 7, 1000])
 def test_nearest_station_equals_the_full_argmin(n):
-    from aerotri_core.polynomial import nearest_station
+    from aerotri_core.elassal.polynomial import nearest_station
 
     rng = np.random.default_rng(n)
     stations = np.arange(n) * 920.0 + rng.normal(0, 5, n)

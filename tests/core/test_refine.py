@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from aerotri_core import refine
+from aerotri_core.imaging import refine
 from aerotri_core.errors import InputError
 from aerotri_core.project import Camera, CameraKind
 

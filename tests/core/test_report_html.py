@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from aerotri_core import run, write_outputs
-from aerotri_core.output import _clean
-from aerotri_core.report_html import key_path, render, write_html
+from aerotri_core.results.output import _clean
+from aerotri_core.report.html import key_path, render, write_html
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "resources" / "sample" / "project.toml"
@@ -338,7 +338,7 @@ def test_no_pyplot_and_works_without_matplotlib(tmp_path):
     code = (
         "import sys, json\n"
         "from aerotri_core import run\n"
-        "from aerotri_core.report_html import render\n"
+        "from aerotri_core.report.html import render\n"
         f"sol = run({str(SAMPLE)!r}, method='bundle')\n"
         "text = render(sol)\n"
         "assert 'matplotlib.pyplot' not in sys.modules\n"

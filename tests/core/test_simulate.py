@@ -18,9 +18,9 @@ import pytest
 from pyproj import CRS, Geod, Transformer
 from scipy.interpolate import CubicSpline
 
-from aerotri_core import rotation
+from aerotri_core.geometry import rotation
 from aerotri_core.errors import InputError
-from aerotri_core.simulate import SAMPLE, SimOptions, main, refraction_k, simulate
+from aerotri_core.simulation.simulate import SAMPLE, SimOptions, main, refraction_k, simulate
 
 if sys.version_info >= (3, 11):
     import tomllib

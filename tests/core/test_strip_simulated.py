@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from aerotri_core import run, write_outputs
-from aerotri_core.simulate import SimOptions, simulate
+from aerotri_core.simulation.simulate import SimOptions, simulate
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -57,7 +57,7 @@ def cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
 
 def core_import_message(argv: list[str]) -> str:
     """The core's own message for a bad import (source-tree core, in a subprocess)."""
-    code = ("import sys\nfrom aerotri_core import AerotriError\nfrom aerotri_core.importers import main\n"
+    code = ("import sys\nfrom aerotri_core import AerotriError\nfrom aerotri_core.formats.importers import main\n"
             "try:\n    main(sys.argv[1:])\nexcept AerotriError as e:\n    print(e, end='')\n")
     proc = subprocess.run([sys.executable, "-c", code, *argv], cwd=REPO, env=core_env(), capture_output=True,
                           text=True, timeout=120)
@@ -119,7 +119,7 @@ def odm_block(plugin, tmp_path) -> dict:
     """A simulated digital block (2 strips of 4 photos, no noise, refraction in the images, as
     OpenDroneMap projects assume) as OpenDroneMap files: gcp_list.txt (every point a GCP, UTM 16N,
     OpenSfM pixel origin) and geo.txt (camera positions in WGS84)."""
-    from aerotri.aerotri_core.simulate import SimOptions, simulate
+    from aerotri.aerotri_core.simulation.simulate import SimOptions, simulate
     from pyproj import Transformer
 
     sim = simulate(SimOptions(camera="digital", n_photos=4, n_strips=2, distortion=False, refraction=True,
@@ -151,7 +151,7 @@ def odm_block(plugin, tmp_path) -> dict:
 
 def test_import_options_are_the_parsers(plugin, tmp_path):
     importing = plugin_module("importing")
-    parser = plugin_module("aerotri_core.importers")._parser()
+    parser = plugin_module("aerotri_core.formats.importers")._parser()
     camera = importing.CameraFields(123.9392, 0.006, (8858, 12996), (26.577, 38.811), from_corner=True)
     cases = [
         (importing.ImportRequest("dbat", "c.txt", "out", camera, image_points=[("m.txt", 0.5), ("s.txt", 1.0)],

@@ -1,0 +1,1 @@
+"""The bundle adjustment: problem types, solver, start values, statistics, and the link to a project."""

@@ -1,0 +1,185 @@
+"""From a project and its strip (or block) solution to the bundle adjustment, and back.
+
+The bundle starts from the strip method's exterior orientation and points where those
+exist; photos or points it did not place are started by resection and intersection
+(``initial``). GNSS camera positions and IMU attitudes from the photos file become
+weighted observations.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import initial
+from ..geometry import rotation
+from .problem import BundleOptions, BundleProblem, BundleStart
+from .solver import adjust
+from ..errors import SolutionError
+from ..records import Adjustment, Ground
+
+
+def problem_from(project, refined, control, frame) -> BundleProblem:
+    ip = project.image_points
+    photos = project.photos
+    in_block = np.isin(ip.photo, photos)
+    pts, counts = np.unique(ip.point[in_block], return_counts=True)
+    # points on two photos or more; a control point on one photo also counts (its ray and its
+    # given coordinates are 2 + 3 observations for 3 unknowns)
+    used_control = set(control.ids[control.used].tolist())
+    multi = set(pts[counts >= 2].tolist()) | (set(pts[counts == 1].tolist()) & used_control)
+    rows = np.flatnonzero(in_block & np.isin(ip.point, list(multi)))
+    point_ids = sorted(multi)
+    pidx = {p: i for i, p in enumerate(photos)}
+    qidx = {p: i for i, p in enumerate(point_ids)}
+    sigma = refined.sigma_mm[rows]
+    # observation groups: one per distinct a-priori sigma (e.g. manual marks and matched points)
+    levels = np.unique(np.round(sigma * 1e6).astype(np.int64))
+    group = np.searchsorted(levels, np.round(sigma * 1e6).astype(np.int64))
+    names = [f"image points (sigma {lv / 1000:.3g} um)" for lv in levels]
+    cidx = control.index()
+    ctrl = [(qidx[p], cidx[p]) for p in point_ids if p in cidx and control.used[cidx[p]]]
+    ctrl_point = np.array([a for a, _ in ctrl], dtype=int)
+    ctrl_rows = np.array([b for _, b in ctrl], dtype=int)
+    prob = BundleProblem(
+        photo_ids=list(photos), point_ids=point_ids,
+        focal_mm=np.array([project.camera_of(p).focal_length_mm for p in photos]),
+        obs_photo=np.array([pidx[p] for p in ip.photo[rows]], dtype=int),
+        obs_point=np.array([qidx[p] for p in ip.point[rows]], dtype=int),
+        obs_xy_mm=refined.xy_mm[rows], obs_sigma_mm=sigma, obs_group=group, group_names=names,
+        ctrl_point=ctrl_point,
+        ctrl_xyz_m=control.xyz[ctrl_rows].reshape(-1, 3),
+        ctrl_sigma_m=control.sigma[ctrl_rows].reshape(-1, 3),
+    )
+    _add_gnss_imu(prob, project, frame)
+    return prob, rows
+
+
+def _add_gnss_imu(prob: BundleProblem, project, frame) -> None:
+    info, w = project.photo_info, project.weights
+    gnss = [p for p in prob.photo_ids if p in info.enh]
+    if gnss:
+        prob.gnss_photo = np.array([prob.photo_ids.index(p) for p in gnss])
+        prob.gnss_xyz_m = frame.local_from_crs(np.array([info.enh[p] for p in gnss]))
+        sxy = [info.sigma_xy_m.get(p, math.nan) for p in gnss]
+        sh = [info.sigma_h_m.get(p, math.nan) for p in gnss]
+        prob.gnss_sigma_m = np.column_stack([
+            np.where(np.isnan(sxy), w.gnss_xy_m, sxy), np.where(np.isnan(sxy), w.gnss_xy_m, sxy),
+            np.where(np.isnan(sh), w.gnss_h_m, sh)])
+    imu = [p for p in prob.photo_ids if p in info.angles_deg]
+    if imu:
+        prob.imu_photo = np.array([prob.photo_ids.index(p) for p in imu])
+        prob.imu_angles_rad = np.radians(np.array([info.angles_deg[p] for p in imu]))
+        prob.imu_sigma_rad = np.full((len(imu), 3), math.radians(w.imu_deg))
+
+
+def start_from(prob: BundleProblem, ground, project) -> BundleStart:
+    """Start values: the strip/block solution where it exists, resection/intersection elsewhere."""
+    n_p, n_n = len(prob.photo_ids), len(prob.point_ids)
+    c = np.full((n_p, 3), np.nan)
+    ang = np.full((n_p, 3), np.nan)
+    x = np.full((n_n, 3), np.nan)
+    if ground is not None:
+        gp = {p: i for i, p in enumerate(ground.photo_ids)}
+        for j, p in enumerate(prob.photo_ids):
+            if p in gp:
+                c[j] = ground.centres[gp[p]]
+                ang[j] = rotation.angles(ground.rotations[gp[p]])
+        gq = {p: i for i, p in enumerate(ground.point_ids.tolist())}
+        for i, p in enumerate(prob.point_ids):
+            if p in gq:
+                x[i] = ground.points[gq[p]]
+    if np.isnan(c).any():
+        heights = [s.flying_height_m - s.ground_height_m for s in project.strips]
+        fallback = initial.start_values(prob, flying_height_m=float(np.mean(heights)))
+        missing = np.isnan(c).any(axis=1)
+        c[missing], ang[missing] = fallback.photo_xyz_m[missing], fallback.photo_angles_rad[missing]
+        x = np.where(np.isnan(x), fallback.points_m, x)
+    if np.isnan(x).any():
+        x = np.where(np.isnan(x), initial.intersect(prob, c, ang, np.ones(n_p, bool)), x)
+    return BundleStart(c, ang, x)
+
+
+def _is_correlation(warning: str) -> bool:
+    return " ~ " in warning and warning.rsplit(":", 1)[-1].strip().lstrip("-").replace(".", "", 1).isdigit()
+
+
+def summarise_correlations(warnings: list[str]) -> list[str]:
+    """One line for the strong correlations (all are listed in report.json bundle.correlations)."""
+    corr = [w for w in warnings if _is_correlation(w)]
+    rest = [w for w in warnings if not _is_correlation(w)]
+    if not corr:
+        return rest
+    def kind(w: str) -> tuple[str, bool]:
+        a, b = w.rsplit(":", 1)[0].split(" ~ ")
+        same = a.split()[:-1] == b.split()[:-1]  # the same photo or point
+        return f"{a.split()[-1]} ~ {b.split()[-1]}", same
+
+    typical = all(same and pair in ("omega ~ Y", "phi ~ X", "Y ~ omega", "X ~ phi")
+                  for pair, same in map(kind, corr))
+    note = (" (omega with Y and phi with X of the same photo: normal for near-vertical photos)" if typical else "")
+    return rest + [f"{len(corr)} strong correlations (|r| > 0.95) between parameters{note}; "
+                   "listed in report.json under bundle.correlations"]
+
+
+def run_bundle(project, refined, control, ground, frame, prog):
+    """Solve the bundle; return (Ground, statistics, image residual rows)."""
+    prob, rows = problem_from(project, refined, control, frame)
+    start = start_from(prob, ground, project)
+    opts = BundleOptions(max_iterations=project.options.max_iterations,
+                         reject_blunders=project.options.reject_blunders)
+    res = adjust(prob, start, opts, progress=prog.report, cancel=prog.cancel_cb)
+    solved = res.point_solved
+    if not solved.any():
+        raise SolutionError("bundle: no point could be solved")
+    point_ids = np.array(prob.point_ids, dtype=str)[solved]
+    n_photos = np.bincount(prob.obs_point, minlength=len(prob.point_ids))[solved]
+    strip_of = {p: s.name for s in project.strips for p in s.photos}
+    out = Ground(
+        photo_ids=list(prob.photo_ids), photo_strip=[strip_of[p] for p in prob.photo_ids],
+        centres=res.photo_xyz_m, rotations=rotation.matrix(*res.photo_angles_rad.T),
+        point_ids=point_ids, points=res.points_m[solved], n_photos=n_photos,
+        sigma_points=res.sigma_points[solved], sigma_photos=res.sigma_photo,
+    )
+    ip = project.image_points
+    residual_rows = []
+    for k, r in enumerate(rows):
+        flag = "rejected" if not res.active[k] else ("yes" if res.blunder[k] else "")
+        residual_rows.append({
+            "photo": str(ip.photo[r]), "point": str(ip.point[r]),
+            "vx_um": float(res.residual_mm[k, 0] * 1000), "vy_um": float(res.residual_mm[k, 1] * 1000),
+            "w_x": float(res.w[k, 0]), "w_y": float(res.w[k, 1]),
+            "redundancy": float(np.mean(res.redundancy_number[k])), "blunder": flag,
+            "x_mm": float(refined.xy_mm[r, 0]), "y_mm": float(refined.xy_mm[r, 1]),
+        })
+    ctrl_ids = [prob.point_ids[i] for i in prob.ctrl_point]
+    stats = Adjustment(
+        sigma0=res.sigma0, redundancy=res.redundancy, iterations=res.iterations,
+        sigma0_source="bundle adjustment (a posteriori, unit weight)",
+        warnings=summarise_correlations(res.warnings),
+        bundle={
+            "cost": res.cost, "iterations": res.iterations, "total_iterations": res.total_iterations,
+            "observations": res.n_observations, "unknowns": res.n_unknowns,
+            "critical_w": res.critical_w,
+            "iteration_seconds": res.timings_s, "covariance_seconds": res.covariance_s,
+            "variance_components": res.variance_components,
+            "rejections": res.rejections,
+            "correlations": [w for w in res.warnings if _is_correlation(w)],
+            "blunders": [
+                {"kind": "image", "photo": row["photo"], "point": row["point"],
+                 "w": max(abs(row["w_x"]), abs(row["w_y"]))}
+                for row in residual_rows if row["blunder"] in ("yes", "rejected")
+            ] + [
+                {"kind": "control", "point": ctrl_ids[i], "w": float(np.nanmax(np.abs(res.ctrl_w[i])))}
+                for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), -1).any(axis=1))
+            ],
+            "control_residuals": [
+                {"point": ctrl_ids[i], "res_E": float(res.ctrl_residual_m[i, 0]),
+                 "res_N": float(res.ctrl_residual_m[i, 1]), "res_H": float(res.ctrl_residual_m[i, 2]),
+                 "w_E": float(res.ctrl_w[i, 0]), "w_N": float(res.ctrl_w[i, 1]), "w_H": float(res.ctrl_w[i, 2])}
+                for i in range(len(ctrl_ids))
+            ],
+        },
+    )
+    return out, stats, residual_rows

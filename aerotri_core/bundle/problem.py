@@ -1,0 +1,236 @@
+"""The bundle adjustment's typed inputs and outputs: problem, options, start, result.
+
+Checked on construction (shapes, indices, finiteness); no solving here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+
+PHOTO_PARAMS = ("X", "Y", "Z", "omega", "phi", "kappa")
+POINT_PARAMS = ("X", "Y", "Z")
+_EYE3 = np.eye(3)
+MAX_LISTED = 50  # warnings that list points one by one stop after this many
+
+
+# --------------------------------------------------------------------------------------
+# Public data classes
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class BundleProblem:
+    """The observations of a block, all in the local frame (metres, radians, mm).
+
+    ``obs_*`` are the M image observations (one per measured point per photo), ``ctrl_*``
+    the K control points (check points are *not* passed), ``gnss_*``/``imu_*`` optional
+    camera position / attitude observations. A NaN control component is not given.
+    """
+
+    photo_ids: list[str]
+    point_ids: list[str]
+    focal_mm: np.ndarray
+    obs_photo: np.ndarray
+    obs_point: np.ndarray
+    obs_xy_mm: np.ndarray
+    obs_sigma_mm: np.ndarray
+    obs_group: np.ndarray
+    group_names: list[str]
+    ctrl_point: np.ndarray
+    ctrl_xyz_m: np.ndarray
+    ctrl_sigma_m: np.ndarray
+    gnss_photo: np.ndarray | None = None
+    gnss_xyz_m: np.ndarray | None = None
+    gnss_sigma_m: np.ndarray | None = None
+    imu_photo: np.ndarray | None = None
+    imu_angles_rad: np.ndarray | None = None
+    imu_sigma_rad: np.ndarray | None = None
+
+    @property
+    def n_photos(self) -> int:
+        return len(self.photo_ids)
+
+    @property
+    def n_points(self) -> int:
+        return len(self.point_ids)
+
+    def checked(self) -> BundleProblem:
+        """A copy with arrays of the right dtype and shape; InputError naming what is wrong."""
+        n_p, n_n = len(self.photo_ids), len(self.point_ids)
+        if n_p == 0:
+            raise InputError("bundle: no photos")
+        focal = _float_array(self.focal_mm, "focal_mm", (n_p,))
+        if np.any(~np.isfinite(focal)) or np.any(focal <= 0):
+            bad = int(np.flatnonzero(~(focal > 0))[0])
+            raise InputError(f"photo {self.photo_ids[bad]}: focal length must be positive, got {focal[bad]}")
+        ph = _index_array(self.obs_photo, "obs_photo", n_p)
+        m = len(ph)
+        pt = _index_array(self.obs_point, "obs_point", n_n, (m,))
+        xy = _float_array(self.obs_xy_mm, "obs_xy_mm", (m, 2))
+        sig = np.asarray(self.obs_sigma_mm, dtype=float)
+        if sig.shape == (m,):
+            sig = np.repeat(sig[:, None], 2, axis=1)
+        sig = _float_array(sig, "obs_sigma_mm", (m, 2))
+        for name, arr in (("coordinates", xy), ("sigma", sig)):
+            bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+            if bad.size:
+                i = bad[0]
+                raise InputError(
+                    f"photo {self.photo_ids[ph[i]]}, point {self.point_ids[pt[i]]}: image {name} not finite")
+        bad = np.flatnonzero(~(sig > 0).all(axis=1))
+        if bad.size:
+            i = bad[0]
+            raise InputError(
+                f"photo {self.photo_ids[ph[i]]}, point {self.point_ids[pt[i]]}: image sigma must be positive")
+        names = list(self.group_names) if self.group_names else ["image"]
+        grp = _index_array(self.obs_group if self.obs_group is not None else np.zeros(m, int),
+                           "obs_group", len(names), (m,))
+        cp = _index_array(self.ctrl_point, "ctrl_point", n_n)
+        k = len(cp)
+        if len(np.unique(cp)) != k:
+            dup = cp[np.flatnonzero(np.bincount(cp, minlength=n_n)[cp] > 1)[0]]
+            raise InputError(f"point {self.point_ids[dup]}: given twice as control")
+        cxyz = _float_array(self.ctrl_xyz_m, "ctrl_xyz_m", (k, 3))
+        csig = _float_array(self.ctrl_sigma_m, "ctrl_sigma_m", (k, 3))
+        bad = np.flatnonzero((np.isfinite(cxyz) & ~(csig > 0)).any(axis=1))
+        if bad.size:
+            raise InputError(f"control point {self.point_ids[cp[bad[0]]]}: sigma must be positive")
+        gph, gxyz, gsig = _optional_obs(self.gnss_photo, self.gnss_xyz_m, self.gnss_sigma_m, n_p, "gnss")
+        iph, iang, isig = _optional_obs(self.imu_photo, self.imu_angles_rad, self.imu_sigma_rad, n_p, "imu")
+        for label, p_idx, val, s in (("GNSS", gph, gxyz, gsig), ("IMU", iph, iang, isig)):
+            bad = np.flatnonzero((np.isfinite(val) & ~(s > 0)).any(axis=1))
+            if bad.size:
+                raise InputError(f"photo {self.photo_ids[p_idx[bad[0]]]}: {label} sigma must be positive")
+        return BundleProblem(
+            photo_ids=[str(p) for p in self.photo_ids], point_ids=[str(p) for p in self.point_ids],
+            focal_mm=focal, obs_photo=ph, obs_point=pt, obs_xy_mm=xy, obs_sigma_mm=sig, obs_group=grp,
+            group_names=names, ctrl_point=cp, ctrl_xyz_m=cxyz, ctrl_sigma_m=csig,
+            gnss_photo=gph, gnss_xyz_m=gxyz, gnss_sigma_m=gsig,
+            imu_photo=iph, imu_angles_rad=iang, imu_sigma_rad=isig)
+
+
+@dataclass
+class BundleOptions:
+    """Iteration, testing and output options.
+
+    Convergence: the largest correction (m or rad) is below ``step_tolerance``, or the
+    relative change of the cost is below ``tolerance`` while the largest correction is
+    below 100 x ``step_tolerance``.
+    """
+
+    max_iterations: int = 20
+    tolerance: float = 1e-6
+    step_tolerance: float = 1e-6
+    reject_blunders: bool = False
+    alpha: float = 0.001
+    max_rejections: int = 50
+    covariance: bool = True
+    correlation_warning: float = 0.95
+    condition_limit: float = 1e12
+
+
+@dataclass
+class BundleStart:
+    """Start values: photo_xyz_m (P,3), photo_angles_rad (P,3) omega, phi, kappa; points_m (N,3)."""
+
+    photo_xyz_m: np.ndarray
+    photo_angles_rad: np.ndarray
+    points_m: np.ndarray
+
+
+@dataclass
+class BundleResult:
+    """The adjusted block. Sigmas are a-posteriori (scaled by sigma0); NaN where not estimated.
+
+    Residuals are observed (given) minus computed. ``w`` is Baarda's normalised residual
+    v / (sigma sqrt(r)) with the a-priori sigma; for an observation that is not active
+    (rejected), v / sqrt(sigma^2 + q_computed), the test of an observation left out.
+    """
+
+    photo_xyz_m: np.ndarray
+    photo_angles_rad: np.ndarray
+    points_m: np.ndarray
+    sigma_photo: np.ndarray
+    sigma_points: np.ndarray
+    sigma0: float
+    redundancy: int
+    iterations: int
+    cost: float
+    residual_mm: np.ndarray
+    redundancy_number: np.ndarray
+    w: np.ndarray
+    blunder: np.ndarray
+    active: np.ndarray
+    point_solved: np.ndarray
+    ctrl_residual_m: np.ndarray
+    ctrl_redundancy_number: np.ndarray
+    ctrl_w: np.ndarray
+    ctrl_blunder: np.ndarray
+    ctrl_active: np.ndarray
+    gnss_residual_m: np.ndarray
+    gnss_w: np.ndarray
+    imu_residual_rad: np.ndarray
+    imu_w: np.ndarray
+    photo_cov: np.ndarray
+    point_cov: np.ndarray
+    critical_w: float
+    rejections: list[dict] = field(default_factory=list)
+    variance_components: dict[str, dict] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    timings_s: list[float] = field(default_factory=list)
+    covariance_s: float = 0.0
+    total_iterations: int = 0
+    n_observations: int = 0
+    n_unknowns: int = 0
+
+
+# --------------------------------------------------------------------------------------
+# Collinearity and its analytic Jacobian
+# --------------------------------------------------------------------------------------
+
+
+
+# Small helpers
+# --------------------------------------------------------------------------------------
+
+
+def _float_array(a, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        out = np.asarray(a, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"bundle: {name} is not numeric") from exc
+    if out.shape != shape:
+        raise InputError(f"bundle: {name} has shape {out.shape}, expected {shape}")
+    return out
+
+
+def _index_array(a, name: str, n: int, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    out = np.asarray(a)
+    if out.size == 0:
+        out = out.astype(int).reshape(0)
+    if out.ndim != 1 or (shape is not None and out.shape != shape):
+        raise InputError(f"bundle: {name} has shape {out.shape}, expected {shape or '(n,)'}")
+    if not np.issubdtype(out.dtype, np.integer):
+        raise InputError(f"bundle: {name} must be integer indices")
+    if out.size and (out.min() < 0 or out.max() >= n):
+        raise InputError(f"bundle: {name} has indices outside 0..{n - 1}")
+    return out.astype(np.int64)
+
+
+def _optional_obs(photo, val, sig, n_p: int, name: str):
+    if photo is None or len(photo) == 0:
+        return np.zeros(0, np.int64), np.zeros((0, 3)), np.ones((0, 3))
+    ph = _index_array(photo, f"{name}_photo", n_p)
+    g = len(ph)
+    if len(np.unique(ph)) != g:
+        raise InputError(f"bundle: {name}_photo lists a photo twice")
+    v = _float_array(val, f"{name} values", (g, 3))
+    s = np.asarray(sig, dtype=float)
+    if s.shape == (g,):
+        s = np.repeat(s[:, None], 3, axis=1)
+    s = _float_array(s, f"{name}_sigma", (g, 3))
+    return ph, v, s

@@ -1,0 +1,789 @@
+"""Rigorous bundle block adjustment (pure math, no file I/O).
+
+Unknowns: per photo the projection centre C (m) and omega, phi, kappa (rad) of
+A = R_image_from_object (``rotation.matrix``); per point its local-frame coordinates X (m).
+Observations: refined photo coordinates (mm, principal point origin, x right, y up)
+
+    x = -f (A (X - C))_x / (A (X - C))_z,      y = -f (A (X - C))_y / (A (X - C))_z,
+
+weighted control coordinates (any of X, Y, Z), and optionally camera positions (GNSS) and
+attitudes (IMU). Gauss-Newton with Levenberg-Marquardt damping when a step would increase
+the cost; analytic Jacobians, vectorised over observations; sparse normal equations
+reduced to the photo parameters by the Schur complement (3x3 point blocks inverted all at
+once). The reduced camera system is factored as a band (photos reordered to a small
+bandwidth: strip by strip for a regular block, reverse Cuthill-McKee otherwise; LAPACK's
+banded Cholesky) while that is cheap, else by CHOLMOD (scikit-sparse, if importable) or
+SuperLU with a minimum-degree ordering. The same band gives the needed blocks of its
+inverse for the covariance (``statistics.BandedCholesky``).
+
+After convergence: the cofactors needed for the precision of every photo and point and
+for the redundancy numbers of every observation (``statistics``), Baarda's w-tests, and,
+on request, data snooping: the largest |w| above the critical value is removed and the
+block re-solved, one observation at a time.
+
+Everything is in whitened units inside: residuals and Jacobian rows are divided by the
+a-priori standard deviation, so the a-priori variance of unit weight is 1.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from ..errors import Cancelled, InputError, SolutionError
+from ..geometry import rotation
+from ..geometry.collinearity import collinearity
+from . import statistics as stats
+from .problem import (_EYE3, MAX_LISTED, PHOTO_PARAMS, POINT_PARAMS, BundleOptions, BundleProblem, BundleResult,
+                      BundleStart, _float_array)
+
+try:  # optional, faster; SuperLU is used when it is missing or fails
+    from sksparse.cholmod import cholesky as _cholmod_cholesky  # type: ignore
+except Exception:  # pragma: no cover - depends on the environment
+    _cholmod_cholesky = None
+
+
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+# --------------------------------------------------------------------------------------
+# Internal machinery
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class _State:
+    c: np.ndarray  # (P,3)
+    ang: np.ndarray  # (P,3)
+    x: np.ndarray  # (N,3)
+
+    def plus(self, d_photo: np.ndarray, d_point: np.ndarray, point_on: np.ndarray) -> _State:
+        x = self.x.copy()
+        x[point_on] += d_point[point_on]
+        return _State(self.c + d_photo[:, :3], self.ang + d_photo[:, 3:], x)
+
+
+@dataclass
+class _Linear:
+    u: np.ndarray  # (P,6,6)
+    bc: np.ndarray  # (P,6)
+    v: np.ndarray  # (N,3,3)
+    bp: np.ndarray  # (N,3)
+    wb: np.ndarray  # (m,6,3) per active observation
+    w: sp.csr_matrix  # (6P, 3N)
+
+
+@dataclass
+class _Reduced:
+    s: sp.csr_matrix  # reduced camera matrix, unscaled
+    rhs: np.ndarray
+    vinv: np.ndarray
+
+
+BAND_FLOPS = 2e10  # above this n·b², the banded factorisation gives way to a sparse one
+
+
+class _Factor:
+    """The reduced camera system's factorisation.
+
+    Banded Cholesky (LAPACK, photos in a bandwidth-reducing order) while n·b² is small,
+    else CHOLMOD (scikit-sparse, if importable) or SuperLU in symmetric mode with a
+    minimum-degree ordering on the Jacobi-scaled matrix.
+    """
+
+    def __init__(self, s: sp.csr_matrix, order: np.ndarray, bandwidth: int):
+        self.band = self.lu = self.chol = None
+        n = s.shape[0]
+        b = 6 * bandwidth + 5
+        if n * float(b) ** 2 <= BAND_FLOPS:
+            self.band = stats.BandedCholesky(s, order, bandwidth)
+            return
+        self.d = 1.0 / np.sqrt(s.diagonal())
+        ds = sp.diags(self.d)
+        ss = (ds @ s @ ds).tocsc()
+        if _cholmod_cholesky is not None:
+            try:
+                self.chol = _cholmod_cholesky(ss)
+                return
+            except Exception:
+                self.chol = None
+        self.lu = splu(ss, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        if self.band is not None:
+            return self.band.solve(b)
+        if self.chol is not None:
+            return self.d * np.asarray(self.chol(self.d * b)).ravel()
+        return self.d * self.lu.solve(self.d * b)
+
+    def smallest_pivot(self) -> tuple[float, int]:
+        """(min/max pivot ratio, parameter of the smallest pivot); (1, -1) if unknown."""
+        if self.band is not None:
+            return self.band.min_pivot_ratio, self.band.smallest_pivot_param
+        if self.lu is None:
+            return 1.0, -1
+        piv = np.abs(self.lu.U.diagonal())
+        k = int(np.argmin(piv))
+        col = int(np.flatnonzero(self.lu.perm_c == k)[0])
+        return float(piv[k] / max(piv.max(), 1e-300)), col
+
+
+class _Model:
+    """The observation equations of one problem, with its active sets."""
+
+    def __init__(self, prob: BundleProblem, start_points_m: np.ndarray):
+        self.p = prob
+        self.plan_xy = np.nan_to_num(start_points_m[:, :2])
+        self.n_p, self.n_n = prob.n_photos, prob.n_points
+        self.ph, self.pt = prob.obs_photo, prob.obs_point
+        self.sig = prob.obs_sigma_mm
+        self.cp = prob.ctrl_point
+        self.cgiven = np.isfinite(prob.ctrl_xyz_m)
+        self.ggiven = np.isfinite(prob.gnss_xyz_m)
+        self.igiven = np.isfinite(prob.imu_angles_rad)
+        m = len(self.ph)
+        self.obs_on = np.ones(m, bool)  # False once rejected
+        self.ctrl_on = self.cgiven.copy()
+        self.point_excluded = np.zeros(self.n_n, bool)
+        self.warnings: list[str] = []
+        u_rows = 6 * np.arange(self.n_p)[:, None, None] + np.arange(6)[None, :, None]
+        u_cols = 6 * np.arange(self.n_p)[:, None, None] + np.arange(6)[None, None, :]
+        self.u_rows = np.broadcast_to(u_rows, (self.n_p, 6, 6)).ravel()
+        self.u_cols = np.broadcast_to(u_cols, (self.n_p, 6, 6)).ravel()
+        self.refresh()
+
+    # ---- active sets ----------------------------------------------------------------
+
+    def refresh(self) -> None:
+        """Exclude points that cannot be determined; recompute the active index sets."""
+        p = self.p
+        while True:
+            on = self.obs_on & ~self.point_excluded[self.pt]
+            pairs = np.unique(self.pt[on] * self.n_p + self.ph[on])
+            n_rays = np.bincount(pairs // self.n_p, minlength=self.n_n)
+            n_ctrl = np.zeros(self.n_n, int)
+            ctrl_on = self.ctrl_on & ~self.point_excluded[self.cp][:, None]
+            n_ctrl[self.cp] = ctrl_on.sum(axis=1)
+            ok = (n_rays >= 2) | ((n_rays == 1) & (n_ctrl >= 1))
+            observed = np.zeros(self.n_n, bool)
+            observed[self.pt] = True
+            observed[self.cp] = True
+            new = observed & ~ok & ~self.point_excluded
+            if not new.any():
+                break
+            photo_of = np.full(self.n_n, -1)
+            photo_of[self.pt[on]] = self.ph[on]
+            listed = np.flatnonzero(new)
+            for j in listed[:MAX_LISTED]:
+                pid = p.point_ids[j]
+                if n_rays[j] == 0 and n_ctrl[j] > 0:
+                    self.warnings.append(f"control point {pid} is not measured on any photo: not used")
+                elif n_rays[j] == 0:
+                    self.warnings.append(f"point {pid} has no active measurement left: excluded, "
+                                         "coordinates left empty")
+                else:
+                    self.warnings.append(f"point {pid} is measured on only 1 photo "
+                                         f"({p.photo_ids[photo_of[j]]}) and has no control: excluded, "
+                                         "coordinates left empty")
+            if len(listed) > MAX_LISTED:
+                self.warnings.append(f"... and {len(listed) - MAX_LISTED} more points excluded (measured on "
+                                     "fewer than 2 photos and not controlled)")
+            self.point_excluded |= new
+        self.point_on = observed & ~self.point_excluded
+        self.ia = np.flatnonzero(self.obs_on & self.point_on[self.pt])
+        self.ka = self.ctrl_on & self.point_on[self.cp][:, None]
+        self.ga = self.ggiven
+        self.imua = self.igiven
+        ph, pt = self.ph[self.ia], self.pt[self.ia]
+        rows = 6 * ph[:, None, None] + np.arange(6)[None, :, None]
+        cols = 3 * pt[:, None, None] + np.arange(3)[None, None, :]
+        self.w_rows = np.broadcast_to(rows, (len(ph), 6, 3)).ravel()
+        self.w_cols = np.broadcast_to(cols, (len(ph), 6, 3)).ravel()
+        self.n_obs = (2 * len(self.ia) + int(self.ka.sum()) + int(self.ga.sum()) + int(self.imua.sum()))
+        self.n_unknowns = 6 * self.n_p + 3 * int(self.point_on.sum())
+
+    def check_geometry(self) -> None:
+        """Photos with too few observations and datum defects: SolutionError."""
+        p = self.p
+        pairs = np.unique(self.ph[self.ia] * self.n_n + self.pt[self.ia])
+        n_pts = np.bincount(pairs // self.n_n, minlength=self.n_p)
+        extra = np.zeros(self.n_p, int)
+        if len(p.gnss_photo):
+            np.add.at(extra, p.gnss_photo, self.ga.sum(axis=1))
+        if len(p.imu_photo):
+            np.add.at(extra, p.imu_photo, self.imua.sum(axis=1))
+        bad = np.flatnonzero(2 * n_pts + extra < 6)
+        if bad.size:
+            desc = ", ".join(f"{p.photo_ids[i]} ({n_pts[i]})" for i in bad[:10])
+            more = f" and {bad.size - 10} more" if bad.size > 10 else ""
+            raise SolutionError(f"photos with fewer than 3 measured points in the solution, which cannot "
+                                f"be oriented: {desc}{more}")
+        self._check_datum()
+
+    def _check_datum(self) -> None:
+        p = self.p
+        ka = self.ka
+        cx = p.ctrl_xyz_m
+        full = ka.all(axis=1)
+        has_xy = ka[:, 0] & ka[:, 1]
+        xyz = [cx[full]]
+        xy = [cx[has_xy, :2]]
+        # a height's plan position: its control XY if given, else the start position
+        z_plan = [np.where(has_xy[:, None], cx[:, :2], self.plan_xy[self.cp])[ka[:, 2]]]
+        n_gnss = 0
+        if len(p.gnss_photo):
+            ga, gx = self.ga, p.gnss_xyz_m
+            n_gnss = int(ga.all(axis=1).sum())
+            xyz.append(gx[ga.all(axis=1)])
+            xy.append(gx[ga[:, 0] & ga[:, 1], :2])
+            z_plan.append(gx[ga[:, 2], :2])
+        xyz_a, xy_a, zp_a = (np.concatenate(a) for a in (xyz, xy, z_plan))
+        if _rank(xyz_a) >= 2 or (_rank(xy_a) >= 1 and _rank(zp_a) >= 2):
+            return
+        n_full = int(full.sum())
+        raise SolutionError(
+            "datum defect: the block is not fixed in space. It has "
+            f"{n_full} full (XYZ) control point{'s' if n_full != 1 else ''} in the solution, "
+            f"{int(has_xy.sum())} with XY and {int(ka[:, 2].sum())} with a height"
+            + (f", and GNSS positions on {n_gnss} photos" if len(p.gnss_photo) else "")
+            + "; at least 3 XYZ control points not on a line (or 2 XY points and 3 heights not on a "
+            "line, or GNSS positions of 3 photos not on a line) are needed")
+
+    # ---- residuals and cost --------------------------------------------------------
+
+    def residuals(self, s: _State, idx: np.ndarray | None = None):
+        """Whitened residuals (observed - computed) / sigma of image observations ``idx``."""
+        idx = self.ia if idx is None else idx
+        xy, depth, _, _ = collinearity(self.p.focal_mm, s.c, s.ang, s.x, self.ph[idx], self.pt[idx],
+                                       jacobian=False)
+        return (self.p.obs_xy_mm[idx] - xy) / self.sig[idx], depth
+
+    def ctrl_residual(self, s: _State) -> np.ndarray:
+        """Given - computed, (K,3) metres (NaN where not given)."""
+        return self.p.ctrl_xyz_m - s.x[self.cp]
+
+    def gnss_residual(self, s: _State) -> np.ndarray:
+        return self.p.gnss_xyz_m - s.c[self.p.gnss_photo]
+
+    def imu_residual(self, s: _State) -> np.ndarray:
+        return _wrap(self.p.imu_angles_rad - s.ang[self.p.imu_photo])
+
+    def cost(self, s: _State) -> float:
+        r, depth = self.residuals(s)
+        if not np.all(depth < 0) or not np.all(np.isfinite(r)):
+            return np.inf
+        total = float(np.sum(r * r))
+        rc = self.ctrl_residual(s)[self.ka] / self.p.ctrl_sigma_m[self.ka]
+        total += float(np.sum(rc * rc))
+        if len(self.p.gnss_photo):
+            rg = self.gnss_residual(s)[self.ga] / self.p.gnss_sigma_m[self.ga]
+            total += float(np.sum(rg * rg))
+        if len(self.p.imu_photo):
+            ri = self.imu_residual(s)[self.imua] / self.p.imu_sigma_rad[self.imua]
+            total += float(np.sum(ri * ri))
+        return 0.5 * total
+
+    # ---- normal equations ----------------------------------------------------------
+
+    def linearise(self, s: _State, idx: np.ndarray | None = None):
+        """Whitened residuals and Jacobians of image observations ``idx`` (default active)."""
+        idx = self.ia if idx is None else idx
+        xy, depth, jc, jp = collinearity(self.p.focal_mm, s.c, s.ang, s.x, self.ph[idx], self.pt[idx])
+        sig = self.sig[idx]
+        r = (self.p.obs_xy_mm[idx] - xy) / sig
+        jc = jc / sig[:, :, None]
+        jp = jp / sig[:, :, None]
+        return r, jc, jp, depth
+
+    def normals(self, s: _State) -> _Linear:
+        p = self.p
+        n_p, n_n = self.n_p, self.n_n
+        r, jc, jp, _ = self.linearise(s)
+        ph, pt = self.ph[self.ia], self.pt[self.ia]
+        jct = np.swapaxes(jc, 1, 2)
+        jpt = np.swapaxes(jp, 1, 2)
+        u = stats.block_sum(ph, jct @ jc, n_p)
+        bc = stats.block_sum(ph, np.einsum("mij,mj->mi", jct, r), n_p)
+        v = stats.block_sum(pt, jpt @ jp, n_n)
+        bp = stats.block_sum(pt, np.einsum("mij,mj->mi", jpt, r), n_n)
+        wb = jct @ jp
+        # control: X_given = X, weight 1/sigma^2
+        kk, cc = np.nonzero(self.ka)
+        if kk.size:
+            j = self.cp[kk]
+            sg = p.ctrl_sigma_m[kk, cc]
+            res = self.ctrl_residual(s)[kk, cc]
+            v.reshape(n_n, 9)[:, :] += np.bincount(j * 9 + 4 * cc, 1 / sg**2, n_n * 9).reshape(n_n, 9)
+            bp += np.bincount(j * 3 + cc, res / sg**2, n_n * 3).reshape(n_n, 3)
+        for photo, active, res, sigma, off in (
+                (p.gnss_photo, self.ga, self.gnss_residual(s) if len(p.gnss_photo) else None,
+                 p.gnss_sigma_m, 0),
+                (p.imu_photo, self.imua, self.imu_residual(s) if len(p.imu_photo) else None,
+                 p.imu_sigma_rad, 3)):
+            if not len(photo):
+                continue
+            gg, cc = np.nonzero(active)
+            if not gg.size:
+                continue
+            i = photo[gg]
+            sg = sigma[gg, cc]
+            u.reshape(n_p, 36)[:, :] += np.bincount(i * 36 + 7 * (cc + off), 1 / sg**2,
+                                                    n_p * 36).reshape(n_p, 36)
+            bc += np.bincount(i * 6 + cc + off, res[gg, cc] / sg**2, n_p * 6).reshape(n_p, 6)
+        off_pts = ~self.point_on
+        v[off_pts] = _EYE3
+        bp[off_pts] = 0.0
+        w = sp.coo_matrix((wb.ravel(), (self.w_rows, self.w_cols)), shape=(6 * n_p, 3 * n_n)).tocsr()
+        return _Linear(u, bc, v, bp, wb, w)
+
+    def reduce(self, lin: _Linear, lam: float = 0.0, iteration: int = 0) -> _Reduced:
+        """Schur complement on the point blocks; ``lam`` Marquardt damping."""
+        u, v = lin.u, lin.v
+        if lam > 0:
+            u = u.copy()
+            v = v.copy()
+            i6, i3 = np.arange(6), np.arange(3)
+            u[:, i6, i6] *= 1 + lam
+            v[:, i3, i3] *= 1 + lam
+        vinv = self.invert_points(v, iteration)
+        pt = self.pt[self.ia]
+        yb = lin.wb @ vinv[pt]
+        n_p, n_n = self.n_p, self.n_n
+        y = sp.coo_matrix((yb.ravel(), (self.w_rows, self.w_cols)), shape=(6 * n_p, 3 * n_n)).tocsr()
+        ubd = sp.coo_matrix((u.ravel(), (self.u_rows, self.u_cols)), shape=(6 * n_p, 6 * n_p)).tocsr()
+        s = (ubd - y @ lin.w.T).tocsr()
+        s = ((s + s.T) * 0.5).tocsr()
+        rhs = lin.bc.ravel() - y @ lin.bp.ravel()
+        return _Reduced(s, rhs, vinv)
+
+    def invert_points(self, v: np.ndarray, iteration: int) -> np.ndarray:
+        """Inverses of the 3×3 point blocks (adjugate / determinant of the scaled blocks)."""
+        d = 1.0 / np.sqrt(np.einsum("nii->ni", v))
+        vs = v * d[:, :, None] * d[:, None, :]
+        adj = np.empty_like(vs)
+        for i in range(3):
+            for j in range(3):
+                r = [k for k in range(3) if k != j]
+                c = [k for k in range(3) if k != i]
+                minor = vs[:, r[0], c[0]] * vs[:, r[1], c[1]] - vs[:, r[0], c[1]] * vs[:, r[1], c[0]]
+                adj[:, i, j] = minor if (i + j) % 2 == 0 else -minor
+        det = np.einsum("nj,nj->n", vs[:, 0, :], adj[:, :, 0])
+        # unit diagonal: det <= 1 and cond <~ 27 / det
+        bad = np.flatnonzero(self.point_on & ~(det * 1e14 > 27.0))
+        if bad.size:
+            names = ", ".join(self.p.point_ids[j] for j in bad[:10])
+            raise SolutionError(f"geometry singular at iteration {iteration}: the rays of point(s) {names} "
+                                "do not intersect (nearly parallel or coincident)")
+        det = np.where(self.point_on, det, 1.0)
+        return adj / det[:, None, None] * d[:, :, None] * d[:, None, :]
+
+    def weak_points(self, v: np.ndarray, limit: float) -> np.ndarray:
+        """Active points whose 3x3 normal block has a (Jacobi-scaled) condition above ``limit``."""
+        on = np.flatnonzero(self.point_on)
+        vv = v[on]
+        d = 1.0 / np.sqrt(np.einsum("nii->ni", vv))
+        ev = np.linalg.eigvalsh(vv * d[:, :, None] * d[:, None, :])
+        return on[~(ev[:, 0] * limit > ev[:, 2])]
+
+    # ---- names ---------------------------------------------------------------------
+
+    def photo_param_name(self, q: int) -> str:
+        return f"photo {self.p.photo_ids[q // 6]} {PHOTO_PARAMS[q % 6]}"
+
+    def point_param_name(self, q: int) -> str:
+        return f"point {self.p.point_ids[q // 3]} {POINT_PARAMS[q % 3]}"
+
+
+def _rank(pts: np.ndarray) -> int:
+    """0: no or one site, 1: sites along a line, 2: on a plane, 3: in space (1 mm tolerance)."""
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) < 2:
+        return 0
+    sv = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+    return int(np.sum(sv > max(1e-3 * sv[0], 1e-3)))
+
+
+def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: float,
+                   check: bool, iteration: int) -> tuple[np.ndarray, np.ndarray]:
+    s = red.s
+    diag = s.diagonal()
+    if np.any(~(diag > 0)):
+        q = int(np.flatnonzero(~(diag > 0))[0])
+        raise SolutionError(f"geometry singular at iteration {iteration}: {model.photo_param_name(q)} "
+                            "is not determined by any observation")
+    try:
+        fac = _Factor(s, model.order, model.bandwidth)
+    except (RuntimeError, np.linalg.LinAlgError) as exc:  # not positive definite / exactly singular
+        raise SolutionError(_singular_message(model, s, iteration)) from exc
+    if check:
+        ratio, _ = fac.smallest_pivot()
+        if ratio * condition_limit < 1.0:
+            raise SolutionError(_singular_message(model, s, iteration))
+    dc = fac.solve(red.rhs)
+    if not np.all(np.isfinite(dc)):
+        raise SolutionError(_singular_message(model, s, iteration))
+    n_n = model.n_n
+    dx = np.einsum("nij,nj->ni", red.vinv, lin.bp - (lin.w.T @ dc).reshape(n_n, 3))
+    return dc.reshape(model.n_p, 6), dx
+
+
+def _singular_message(model: _Model, s: sp.csr_matrix, iteration: int) -> str:
+    """Name the parameters of the (near) null space of the reduced camera system."""
+    n = s.shape[0]
+    d = 1.0 / np.sqrt(np.maximum(s.diagonal(), 1e-300))
+    ss = (sp.diags(d) @ s @ sp.diags(d)).tocsc()
+    names: list[str] = []
+    cond = np.inf
+    if n <= 3000:
+        ev, vec = np.linalg.eigh(ss.toarray())
+        cond = ev[-1] / max(ev[0], 1e-300) if ev[0] > 0 else np.inf
+        v = np.abs(vec[:, 0])
+        order = np.argsort(-v)[:4]
+        names = [model.photo_param_name(int(q)) for q in order if v[q] > 0.2 * v[order[0]]]
+    else:
+        try:
+            lu = splu((ss + sp.identity(n, format="csc") * 1e-10).tocsc(), permc_spec="MMD_AT_PLUS_A",
+                      diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            piv = np.abs(lu.U.diagonal())
+            ks = np.argsort(piv)[:3]
+            inv = np.argsort(lu.perm_c)
+            names = [model.photo_param_name(int(inv[k])) for k in ks]
+            cond = piv.max() / max(piv.min(), 1e-300)
+        except RuntimeError:
+            pass
+    what = ", ".join(names) if names else "unknown parameters"
+    return (f"geometry singular or nearly so at iteration {iteration} (condition ~{cond:.1e}): "
+            f"{what} cannot be determined; check the control (datum), the tie points between photos "
+            "and their distribution")
+
+
+def _check_cancel(cancel: Callable[[], bool] | None) -> None:
+    if cancel is not None and cancel():
+        raise Cancelled("bundle adjustment cancelled")
+
+
+def _largest(model: _Model, d_photo: np.ndarray, d_point: np.ndarray) -> tuple[float, str]:
+    a = np.abs(d_photo).ravel()
+    b = np.where(model.point_on[:, None], np.abs(d_point), 0.0).ravel()
+    qa = int(np.argmax(a)) if a.size else 0
+    qb = int(np.argmax(b)) if b.size else 0
+    va = float(a[qa]) if a.size else 0.0
+    vb = float(b[qb]) if b.size else 0.0
+    if va >= vb:
+        unit = "m" if qa % 6 < 3 else "rad"
+        return va, f"{va:.3g} {unit} at {model.photo_param_name(qa)}"
+    return vb, f"{vb:.3g} m at {model.point_param_name(qb)}"
+
+
+def _iterate(model: _Model, state: _State, opt: BundleOptions, progress, cancel,
+             timings: list[float], label: str) -> tuple[_State, int, float]:
+    cost = model.cost(state)
+    if not np.isfinite(cost):
+        r, depth = model.residuals(state)
+        bad = np.flatnonzero(~(depth < 0))
+        if bad.size:
+            k = model.ia[bad[0]]
+            raise SolutionError(f"start values: point {model.p.point_ids[model.pt[k]]} is behind photo "
+                                f"{model.p.photo_ids[model.ph[k]]} ({bad.size} such observations)")
+        raise SolutionError("start values give non-finite residuals")
+    lam = 0.0
+    for it in range(1, opt.max_iterations + 1):
+        t0 = time.perf_counter()
+        _check_cancel(cancel)
+        lin = model.normals(state)
+        if it == 1:
+            weak = model.weak_points(lin.v, opt.condition_limit)
+            if weak.size:
+                for j in weak:
+                    model.warnings.append(f"point {model.p.point_ids[j]}: its rays are nearly parallel "
+                                          "(no intersection): excluded, coordinates left empty")
+                model.point_excluded[weak] = True
+                model.refresh()
+                model.check_geometry()
+                cost = model.cost(state)
+                lin = model.normals(state)
+        first_try = True
+        while True:
+            red = model.reduce(lin, lam, it)
+            d_photo, d_point = _solve_reduced(model, red, lin, opt.condition_limit,
+                                              check=(it == 1 and first_try), iteration=it)
+            largest, where = _largest(model, d_photo, d_point)
+            if first_try:
+                gn_where = where
+            first_try = False
+            trial = state.plus(d_photo, d_point, model.point_on)
+            new_cost = model.cost(trial) if np.isfinite(largest) else np.inf
+            small = largest < opt.step_tolerance
+            if np.isfinite(new_cost) and (new_cost <= cost or small):
+                break
+            lam = 1e-4 if lam == 0.0 else lam * 10.0
+            if lam > 1e8:
+                raise SolutionError(f"bundle adjustment diverged at iteration {it}: no step decreases the "
+                                    f"residuals (Gauss-Newton correction {gn_where})")
+            _check_cancel(cancel)
+        rel = abs(cost - new_cost) / max(new_cost, 1e-12)
+        state, cost = trial, new_cost
+        lam = lam / 10.0 if lam >= 1e-5 else 0.0
+        timings.append(time.perf_counter() - t0)
+        if progress is not None:
+            progress(min(it / opt.max_iterations, 1.0),
+                     f"{label}iteration {it}: cost {cost:.6g}, largest correction {where}")
+        if small or (rel < opt.tolerance and largest < 100 * opt.step_tolerance):
+            return state, it, cost
+    raise SolutionError(f"bundle adjustment did not converge in {opt.max_iterations} iterations: the last "
+                        f"correction was {where}")
+
+
+# --------------------------------------------------------------------------------------
+# The adjustment
+# --------------------------------------------------------------------------------------
+
+
+def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | None = None,
+           progress: Callable[[float, str], None] | None = None,
+           cancel: Callable[[], bool] | None = None) -> BundleResult:
+    """Adjust the block; see the module docstring. SolutionError when it cannot be solved."""
+    opt = options if options is not None else BundleOptions()
+    prob = problem.checked()
+    n_p, n_n = prob.n_photos, prob.n_points
+    c0 = _float_array(start.photo_xyz_m, "start photo_xyz_m", (n_p, 3))
+    a0 = _float_array(start.photo_angles_rad, "start photo_angles_rad", (n_p, 3))
+    x0 = _float_array(start.points_m, "start points_m", (n_n, 3))
+    for label, arr, ids in (("position", c0, prob.photo_ids), ("angles", a0, prob.photo_ids)):
+        bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+        if bad.size:
+            raise InputError(f"photo {ids[bad[0]]}: start {label} not finite")
+    model = _Model(prob, x0)
+    adjacency = stats.photo_adjacency(n_p, prob.obs_photo, prob.obs_point, n_n)
+    model.order, model.bandwidth = stats.photo_order(adjacency, c0[:, :2])
+    missing = model.point_on & ~np.isfinite(x0).all(axis=1)
+    if missing.any():  # start points the caller could not give: intersect them
+        from .initial import complete_points
+
+        x0 = complete_points(prob, c0, a0, x0)
+        bad = np.flatnonzero(model.point_on & ~np.isfinite(x0).all(axis=1))
+        if bad.size:
+            raise SolutionError(f"no start value for point {prob.point_ids[bad[0]]} (its rays do not "
+                                f"intersect in front of the photos); {bad.size} such points")
+        model.plan_xy = np.nan_to_num(x0[:, :2])
+    model.check_geometry()
+    state = _State(c0.copy(), a0.copy(), np.where(np.isfinite(x0), x0, 0.0))
+    crit = stats.critical_value(opt.alpha)
+    timings: list[float] = []
+    rejections: list[dict] = []
+    total_it = 0
+    rnd = 0
+    while True:
+        label = f"rejection round {rnd}: " if rnd else ""
+        state, iterations, cost = _iterate(model, state, opt, progress, cancel, timings, label)
+        total_it += iterations
+        t0 = time.perf_counter()
+        tests = None
+        if opt.covariance or opt.reject_blunders:
+            _check_cancel(cancel)
+            tests = _statistics(model, state, opt)
+        cov_s = time.perf_counter() - t0
+        if not opt.reject_blunders or tests is None:
+            break
+        if len(rejections) >= opt.max_rejections:
+            model.warnings.append(f"blunder rejection stopped after {opt.max_rejections} rejections "
+                                  "(max_rejections)")
+            break
+        cand = _worst(model, tests, crit)
+        if cand is None:
+            break
+        kind, index, comp, wval = cand
+        if not _deactivate(model, kind, index, comp):
+            break
+        rnd += 1
+        entry = {"kind": kind, "photo": prob.photo_ids[model.ph[index]] if kind == "image" else "",
+                 "point": prob.point_ids[model.pt[index] if kind == "image" else model.cp[index]],
+                 "component": comp, "w": float(wval), "iteration": rnd}
+        rejections.append(entry)
+        if progress is not None:
+            where = f"photo {entry['photo']}, point {entry['point']}" if kind == "image" else \
+                f"control {entry['point']} {comp}"
+            progress(0.0, f"rejected {where} (w = {wval:.2f}); re-solving")
+    return _result(model, state, iterations, total_it, cost, tests, crit, rejections, timings, cov_s, opt)
+
+
+def _worst(model: _Model, tests: dict, crit: float):
+    """The active observation with the largest |w| above ``crit``: (kind, index, comp, w)."""
+    best = None
+    w = tests["w"]
+    act = model.obs_on & model.point_on[model.pt]
+    aw = np.where(act[:, None] & np.isfinite(w), np.abs(w), 0.0)
+    if aw.size:
+        q = int(np.argmax(aw.max(axis=1)))
+        val = aw[q].max()
+        if val > crit:
+            comp = "xy"[int(np.argmax(aw[q]))]
+            best = ("image", q, comp, float(w[q, "xy".index(comp)]))
+    cw = tests["ctrl_w"]
+    ac = np.where(model.ka & np.isfinite(cw), np.abs(cw), 0.0)
+    if ac.size:
+        k, c = np.unravel_index(int(np.argmax(ac)), ac.shape)
+        if ac[k, c] > crit and (best is None or ac[k, c] > abs(best[3])):
+            best = ("control", int(k), "XYZ"[c], float(cw[k, c]))
+    return best
+
+
+def _deactivate(model: _Model, kind: str, index: int, comp: str) -> bool:
+    """Switch an observation off unless that would make the block unsolvable."""
+    saved = (model.obs_on.copy(), model.ctrl_on.copy(), model.point_excluded.copy(), list(model.warnings))
+    if kind == "image":
+        model.obs_on[index] = False
+        what = f"image observation of point {model.p.point_ids[model.pt[index]]} on photo " \
+               f"{model.p.photo_ids[model.ph[index]]}"
+    else:
+        model.ctrl_on[index, "XYZ".index(comp)] = False
+        what = f"control {comp} of point {model.p.point_ids[model.cp[index]]}"
+    model.refresh()
+    try:
+        model.check_geometry()
+    except SolutionError as exc:
+        model.obs_on, model.ctrl_on, model.point_excluded, model.warnings = saved
+        model.refresh()
+        model.warnings.append(f"blunder rejection stopped: removing the {what} would leave the block "
+                              f"unsolvable ({exc})")
+        return False
+    return True
+
+
+def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
+    """Cofactors at the solution, redundancy numbers and w-tests of every observation."""
+    p = model.p
+    n_p, n_n = model.n_p, model.n_n
+    lin = model.normals(state)
+    red = model.reduce(lin, 0.0, 0)
+    # every observation of a solved point, active or rejected
+    every = np.flatnonzero(model.point_on[model.pt])
+    r_all, jc_all, jp_all, _ = model.linearise(state, every)
+    try:
+        inv = stats.BandedCholesky(red.s, model.order, model.bandwidth)
+    except np.linalg.LinAlgError as exc:
+        raise SolutionError(_singular_message(model, red.s, 0)) from exc
+    if inv.min_pivot_ratio * opt.condition_limit < 1.0:
+        raise SolutionError(_singular_message(model, red.s, 0))
+    cof = stats.observation_cofactors(inv, red.vinv, lin.wb, model.ph[model.ia], model.pt[model.ia],
+                                      model.ph[every], model.pt[every], jc_all, jp_all,
+                                      np.isin(every, model.ia), n_p, n_n)
+    m = len(model.ph)
+    q_img = np.full((m, 2), np.nan)
+    q_img[every] = cof.q_obs
+    res_w = np.full((m, 2), np.nan)
+    res_w[every] = r_all
+    act = np.zeros(m, bool)
+    act[model.ia] = True
+    with np.errstate(invalid="ignore", divide="ignore"):
+        red_img = np.where(act[:, None], 1.0 - q_img, np.nan)
+        w_img = np.where(act[:, None], res_w / np.sqrt(red_img), res_w / np.sqrt(1.0 + q_img))
+        w_img = np.where(act[:, None] & ~(red_img > 1e-6), np.nan, w_img)
+    # control
+    k = len(model.cp)
+    q_ctrl = np.full((k, 3), np.nan)
+    on = model.point_on[model.cp]
+    q_ctrl[on] = np.einsum("kii->ki", cof.q_point[model.cp[on]])
+    csig = p.ctrl_sigma_m
+    cres = model.ctrl_residual(state)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        red_ctrl = np.where(model.ka, 1.0 - q_ctrl / csig**2, np.nan)
+        w_ctrl = np.where(model.ka, cres / csig / np.sqrt(red_ctrl),
+                          cres / np.sqrt(csig**2 + q_ctrl))
+        w_ctrl = np.where(model.ka & ~(red_ctrl > 1e-6), np.nan, w_ctrl)
+        w_ctrl = np.where(model.cgiven & on[:, None], w_ctrl, np.nan)
+    out = {"q_photo": cof.q_photo, "q_point": cof.q_point, "r_img": red_img, "w": w_img,
+           "r_ctrl": red_ctrl, "ctrl_w": w_ctrl, "res_w": res_w, "band": model.bandwidth}
+    # GNSS and IMU
+    for key, photo, active, res, sigma, sl in (
+            ("gnss", p.gnss_photo, model.ga, model.gnss_residual(state) if len(p.gnss_photo) else None,
+             p.gnss_sigma_m, slice(0, 3)),
+            ("imu", p.imu_photo, model.imua, model.imu_residual(state) if len(p.imu_photo) else None,
+             p.imu_sigma_rad, slice(3, 6))):
+        if not len(photo):
+            out[f"r_{key}"] = np.zeros((0, 3))
+            out[f"{key}_w"] = np.zeros((0, 3))
+            continue
+        qd = np.einsum("gii->gi", cof.q_photo[photo][:, sl, sl])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rr = np.where(active, 1.0 - qd / sigma**2, np.nan)
+            ww = np.where(active & (rr > 1e-6), res / sigma / np.sqrt(rr), np.nan)
+        out[f"r_{key}"] = rr
+        out[f"{key}_w"] = ww
+    return out
+
+
+def _result(model: _Model, state: _State, iterations: int, total_it: int, cost: float,
+            tests: dict | None, crit: float, rejections: list[dict], timings: list[float],
+            cov_s: float, opt: BundleOptions) -> BundleResult:
+    p = model.p
+    n_p, n_n, m = model.n_p, model.n_n, len(model.ph)
+    redundancy = model.n_obs - model.n_unknowns
+    sigma0 = float(np.sqrt(2 * cost / redundancy)) if redundancy > 0 else float("nan")
+    warnings = list(model.warnings)
+    if redundancy <= 0:
+        warnings.append(f"no redundancy ({redundancy}): sigma0 and precisions cannot be estimated")
+    points = np.where(model.point_on[:, None], state.x, np.nan)
+    every = np.flatnonzero(model.point_on[model.pt])
+    xy, _, _, _ = collinearity(p.focal_mm, state.c, state.ang, state.x, model.ph[every], model.pt[every],
+                               jacobian=False)
+    residual = np.full((m, 2), np.nan)
+    residual[every] = p.obs_xy_mm[every] - xy
+    active = np.zeros(m, bool)
+    active[model.ia] = True
+    ctrl_res = np.where(model.point_on[model.cp][:, None], model.ctrl_residual(state), np.nan)
+    gnss_res = model.gnss_residual(state) if len(p.gnss_photo) else np.zeros((0, 3))
+    imu_res = model.imu_residual(state) if len(p.imu_photo) else np.zeros((0, 3))
+    nan = np.nan
+    s2 = sigma0**2 if np.isfinite(sigma0) else nan
+    if tests is not None:
+        photo_cov = tests["q_photo"] * s2
+        point_cov = np.where(model.point_on[:, None, None], tests["q_point"], nan) * s2
+        sigma_photo = np.sqrt(np.einsum("pii->pi", photo_cov))
+        sigma_points = np.sqrt(np.einsum("nii->ni", point_cov))
+        r_img, w_img, r_ctrl, w_ctrl = tests["r_img"], tests["w"], tests["r_ctrl"], tests["ctrl_w"]
+        gnss_w, imu_w = tests["gnss_w"], tests["imu_w"]
+        warnings += stats.correlation_warnings(photo_cov, point_cov, p.photo_ids, p.point_ids,
+                                               model.point_on, opt.correlation_warning)
+        groups = stats.variance_components(
+            tests["res_w"], r_img, active, p.obs_group, p.group_names,
+            ctrl=(model.ctrl_residual(state) / p.ctrl_sigma_m, r_ctrl, model.ka),
+            gnss=(gnss_res / p.gnss_sigma_m, tests["r_gnss"], model.ga) if len(p.gnss_photo) else None,
+            imu=(imu_res / p.imu_sigma_rad, tests["r_imu"], model.imua) if len(p.imu_photo) else None)
+    else:
+        photo_cov = np.full((n_p, 6, 6), nan)
+        point_cov = np.full((n_n, 3, 3), nan)
+        sigma_photo = np.full((n_p, 6), nan)
+        sigma_points = np.full((n_n, 3), nan)
+        r_img = w_img = np.full((m, 2), nan)
+        r_ctrl = w_ctrl = np.full((len(model.cp), 3), nan)
+        gnss_w = np.full(gnss_res.shape, nan)
+        imu_w = np.full(imu_res.shape, nan)
+        groups = {}
+    rejected_img = ~model.obs_on & model.point_on[model.pt]
+    with np.errstate(invalid="ignore"):
+        blunder = (np.abs(np.nan_to_num(w_img)) > crit).any(axis=1) & model.point_on[model.pt]
+        blunder |= rejected_img
+        ctrl_blunder = (np.abs(np.nan_to_num(w_ctrl)) > crit) | (model.cgiven & ~model.ctrl_on)
+    return BundleResult(
+        photo_xyz_m=state.c, photo_angles_rad=_wrap(state.ang), points_m=points,
+        sigma_photo=sigma_photo, sigma_points=sigma_points, sigma0=sigma0, redundancy=int(redundancy),
+        iterations=iterations, cost=float(cost), residual_mm=residual, redundancy_number=r_img, w=w_img,
+        blunder=blunder, active=active, point_solved=model.point_on.copy(), ctrl_residual_m=ctrl_res,
+        ctrl_redundancy_number=r_ctrl, ctrl_w=w_ctrl, ctrl_blunder=ctrl_blunder, ctrl_active=model.ka.copy(),
+        gnss_residual_m=gnss_res, gnss_w=gnss_w, imu_residual_rad=imu_res, imu_w=imu_w,
+        photo_cov=photo_cov, point_cov=point_cov, critical_w=crit, rejections=rejections,
+        variance_components=groups, warnings=warnings, timings_s=timings, covariance_s=cov_s,
+        total_iterations=total_it, n_observations=model.n_obs, n_unknowns=model.n_unknowns)
+
+
+# --------------------------------------------------------------------------------------

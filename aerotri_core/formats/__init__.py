@@ -1,0 +1,1 @@
+"""Other tools' formats: importers into a project, exporters of a solution."""

@@ -1,0 +1,1 @@
+"""Image-coordinate models: interior orientation, lens distortion, refraction, earth curvature."""

@@ -1,0 +1,310 @@
+"""Image-coordinate refinement (the paper's step 2): measured coordinates → photo mm.
+
+In reverse physical order (docs/CONVENTIONS.md): interior orientation from the fiducial
+marks (film) or the pixel grid (digital) → principal point → lens distortion (radial,
+decentering) → earth curvature (LOCAL projects only) → atmospheric refraction. Each
+correction is the exact inverse of its forward model (fixed-point iteration to
+``TOLERANCE_MM``), so refined coordinates of noise-free data are the ideal ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..errors import InputError
+from ..project import IO_MODELS, Camera, CameraKind, Project
+
+TOLERANCE_MM = 1e-10
+MAX_FIXED_POINT = 50
+EARTH_RADIUS_M = 6_371_000.0
+
+
+@dataclass
+class InteriorOrientation:
+    """Per photo: the fitted comparator → fiducial transformation and each mark's residual (µm).
+
+    The parameters act on centred, scaled comparator coordinates (c − centre) / scale.
+    """
+
+    photo: str
+    model: str
+    params: np.ndarray
+    centre: np.ndarray
+    scale: float
+    marks: list[str]
+    residual_um: np.ndarray  # (n, 2) calibrated − transformed
+    rms_um: float
+
+    def apply(self, comparator: np.ndarray) -> np.ndarray:
+        """Comparator coordinates (n, 2) → fiducial-system mm."""
+        return io_transform(self.params, self.model, (comparator - self.centre) / self.scale)
+
+    def unit_mm(self) -> float:
+        """Size of one comparator unit in mm (the square root of the Jacobian's determinant)."""
+        p = self.params
+        det = p[0] * p[4] - p[1] * p[3] if self.model != "similarity" else p[0] ** 2 + p[1] ** 2
+        return float(np.sqrt(abs(det))) / self.scale
+
+
+@dataclass
+class Refined:
+    """Refined photo coordinates (mm) of the image points, row for row with the input."""
+
+    xy_mm: np.ndarray  # (M, 2)
+    sigma_mm: np.ndarray  # (M,) a-priori std of each coordinate, mm
+    interior: list[InteriorOrientation]
+    corrections_um: dict[str, float]  # the largest size of each correction applied, µm
+
+
+# ---------------------------------------------------------------------------------------
+# interior orientation
+
+
+def _design(c: np.ndarray, model: str) -> tuple[np.ndarray, int]:
+    """Rows of the linear(ised) design for mapping comparator c (n,2) to fiducial mm."""
+    n = len(c)
+    if model == "similarity":  # x = a u − b v + e, y = b u + a v + f
+        a = np.zeros((2 * n, 4))
+        a[0::2] = np.column_stack([c[:, 0], -c[:, 1], np.ones(n), np.zeros(n)])
+        a[1::2] = np.column_stack([c[:, 1], c[:, 0], np.zeros(n), np.ones(n)])
+        return a, 4
+    a = np.zeros((2 * n, 6))  # affine: x = a1 u + a2 v + a3, y = b1 u + b2 v + b3
+    a[0::2, 0:3] = np.column_stack([c, np.ones(n)])
+    a[1::2, 3:6] = np.column_stack([c, np.ones(n)])
+    return a, 6
+
+
+def io_transform(params: np.ndarray, model: str, c: np.ndarray) -> np.ndarray:
+    """Apply an interior-orientation transformation to comparator coordinates (n, 2)."""
+    u, v = c[:, 0], c[:, 1]
+    if model == "similarity":
+        a, b, e, f = params
+        return np.column_stack([a * u - b * v + e, b * u + a * v + f])
+    if model == "affine":
+        return np.column_stack([params[0] * u + params[1] * v + params[2], params[3] * u + params[4] * v + params[5]])
+    a1, a2, a3, b1, b2, b3, c1, c2 = params  # projective (8 parameters)
+    w = c1 * u + c2 * v + 1.0
+    return np.column_stack([(a1 * u + a2 * v + a3) / w, (b1 * u + b2 * v + b3) / w])
+
+
+def fit_interior(comparator: np.ndarray, calibrated_mm: np.ndarray, model: str, photo: str,
+                 marks: list[str]) -> InteriorOrientation:
+    """Least-squares fit of comparator → calibrated fiducial coordinates (affine, similarity, projective)."""
+    need = IO_MODELS[model]
+    if len(comparator) < need:
+        raise InputError(
+            f"photo {photo!r}: {model} interior orientation needs {need} fiducial marks, got {len(comparator)}"
+        )
+    # condition: work with centred, scaled comparator coordinates
+    centre = comparator.mean(axis=0)
+    scale = float(np.abs(comparator - centre).max()) or 1.0
+    c = (comparator - centre) / scale
+    if model == "projective":
+        params = _fit_projective(c, calibrated_mm, photo)
+    else:
+        a, _ = _design(c, model)
+        params, *_ = np.linalg.lstsq(a, calibrated_mm.reshape(-1), rcond=None)
+    fitted = io_transform(params, model, c)
+    if not np.all(np.isfinite(fitted)):
+        raise InputError(f"photo {photo!r}: the fiducial marks do not determine a {model} transformation")
+    res = (calibrated_mm - fitted) * 1000.0
+    return InteriorOrientation(photo, model, params, centre, scale, marks, res, float(np.sqrt(np.mean(res**2))))
+
+
+def _fit_projective(c: np.ndarray, x: np.ndarray, photo: str) -> np.ndarray:
+    """8-parameter projective by linear DLT then Gauss–Newton."""
+    n = len(c)
+    u, v = c[:, 0], c[:, 1]
+    a = np.zeros((2 * n, 8))
+    a[0::2] = np.column_stack([u, v, np.ones(n), np.zeros((n, 3)), -x[:, 0] * u, -x[:, 0] * v])
+    a[1::2] = np.column_stack([np.zeros((n, 3)), u, v, np.ones(n), -x[:, 1] * u, -x[:, 1] * v])
+    p, *_ = np.linalg.lstsq(a, x.reshape(-1), rcond=None)
+    for _ in range(10):
+        w = p[6] * u + p[7] * v + 1.0
+        fx = (p[0] * u + p[1] * v + p[2]) / w
+        fy = (p[3] * u + p[4] * v + p[5]) / w
+        j = np.zeros((2 * n, 8))
+        j[0::2] = np.column_stack([u / w, v / w, 1 / w, np.zeros((n, 3)), -fx * u / w, -fx * v / w])
+        j[1::2] = np.column_stack([np.zeros((n, 3)), u / w, v / w, 1 / w, -fy * u / w, -fy * v / w])
+        r = (x - np.column_stack([fx, fy])).reshape(-1)
+        if not (np.isfinite(j).all() and np.isfinite(r).all()):
+            raise InputError(f"photo {photo!r}: the fiducial marks do not determine a projective transformation")
+        dp, *_ = np.linalg.lstsq(j, r, rcond=None)
+        p = p + dp
+        if np.abs(dp).max() < 1e-14:
+            break
+    return p
+
+
+# ---------------------------------------------------------------------------------------
+# radial models: forward dr(r) at the ideal radius, and their exact inversion
+
+
+def radial_distortion_mm(camera: Camera, r_mm: np.ndarray) -> np.ndarray:
+    """Radial lens distortion dr (mm, positive outward) at the ideal radius r."""
+    if camera.radial_radius_mm is not None:
+        return _table_spline(camera)(r_mm) / 1000.0
+    if camera.radial_k is not None:
+        k = np.zeros(4)
+        k[: len(camera.radial_k)] = camera.radial_k
+        return k[0] * r_mm + k[1] * r_mm**3 + k[2] * r_mm**5 + k[3] * r_mm**7
+    return np.zeros_like(r_mm)
+
+
+def _table_spline(camera: Camera) -> CubicSpline:
+    """The calibration table interpolated smoothly: a natural cubic spline through (0, 0)."""
+    r, dr = camera.radial_radius_mm, camera.radial_dr_um
+    if r[0] > 0:
+        r, dr = np.r_[0.0, r], np.r_[0.0, dr]
+    return CubicSpline(r, dr, bc_type="natural", extrapolate=True)
+
+
+def decentering_mm(camera: Camera, xy: np.ndarray) -> np.ndarray:
+    """Brown–Conrady decentering displacement (mm) at ideal positions xy (n, 2)."""
+    if camera.decentering_p is None:
+        return np.zeros_like(xy)
+    p1, p2 = camera.decentering_p
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    return np.column_stack([p1 * (r2 + 2 * x * x) + 2 * p2 * x * y, p2 * (r2 + 2 * y * y) + 2 * p1 * x * y])
+
+
+def refraction_k(flying_height_m: float, ground_height_m: float) -> float:
+    """ARDC 1959 model atmosphere (Bertram 1969): K of dr = K (r + r³/f²); heights above sea level."""
+    h_fly, h_gnd = flying_height_m / 1000.0, ground_height_m / 1000.0
+    if h_fly <= h_gnd or h_fly <= 0:
+        raise InputError(f"flying height {flying_height_m} m must be above the ground height {ground_height_m} m")
+    return (2410 * h_fly / (h_fly**2 - 6 * h_fly + 250)
+            - 2410 * h_gnd**2 / ((h_gnd**2 - 6 * h_gnd + 250) * h_fly)) * 1e-6
+
+
+def _invert_radial(xy_obs: np.ndarray, dr_of_r) -> np.ndarray:
+    """Ideal xy from observed xy where r_obs = r + dr(r), by fixed-point iteration."""
+    r_obs = np.hypot(xy_obs[:, 0], xy_obs[:, 1])
+    r = r_obs.copy()
+    for _ in range(MAX_FIXED_POINT):
+        r_new = r_obs - dr_of_r(r)
+        done = np.abs(r_new - r).max(initial=0.0) < TOLERANCE_MM
+        r = r_new
+        if done:
+            break
+    scale = np.divide(r, r_obs, out=np.ones_like(r), where=r_obs > 0)
+    return xy_obs * scale[:, None]
+
+
+def _invert_lens(camera: Camera, xy_obs: np.ndarray) -> np.ndarray:
+    """Remove radial distortion and decentering: solve xy + d(xy) = xy_obs."""
+    xy = xy_obs.copy()
+    for _ in range(MAX_FIXED_POINT):
+        r = np.hypot(xy[:, 0], xy[:, 1])
+        radial = np.divide(radial_distortion_mm(camera, r), r, out=np.zeros_like(r), where=r > 0)
+        new = xy_obs - xy * radial[:, None] - decentering_mm(camera, xy)
+        done = np.abs(new - xy).max(initial=0.0) < TOLERANCE_MM
+        xy = new
+        if done:
+            break
+    return xy
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def photo_mm_from_measured(project: Project, photo: str, xy: np.ndarray,
+                           io: InteriorOrientation | None) -> np.ndarray:
+    """Measured coordinates → fiducial-system (film) or sensor (digital) mm, before the principal point."""
+    cam = project.camera_of(photo)
+    if cam.kind == CameraKind.FILM:
+        return io.apply(xy)
+    if cam.kind == CameraKind.DIGITAL:
+        w, h = cam.image_size_px
+        s = cam.pixel_size_mm
+        return np.column_stack([(xy[:, 0] - w / 2) * s, (h / 2 - xy[:, 1]) * s])
+    return xy.copy()
+
+
+def measurement_unit_mm(project: Project, photo: str, io: InteriorOrientation | None) -> float:
+    """Size of one measurement unit in photo mm (for sigmas given in that unit)."""
+    cam = project.camera_of(photo)
+    if cam.kind == CameraKind.FILM:
+        return io.unit_mm()
+    if cam.kind == CameraKind.DIGITAL:
+        return cam.pixel_size_mm
+    return 1.0
+
+
+def refine(project: Project) -> Refined:
+    """Refine every image measurement of the project's photos (step 2 of the paper)."""
+    ip = project.image_points
+    xy_out = np.full_like(ip.xy, np.nan)
+    sigma_out = np.full(len(ip.photo), np.nan)
+    interior: list[InteriorOrientation] = []
+    sizes = {"interior_orientation": 0.0, "principal_point": 0.0, "lens_distortion": 0.0,
+             "earth_curvature": 0.0, "refraction": 0.0}
+    strip_of = {p: s for s in project.strips for p in s.photos}
+    local = project.crs.strip().upper() == "LOCAL"
+    order = np.argsort(ip.photo, kind="stable")
+    bounds = np.flatnonzero(np.r_[True, ip.photo[order][1:] != ip.photo[order][:-1], True])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        rows = order[a:b]
+        photo = str(ip.photo[rows[0]])
+        if photo not in strip_of:
+            continue
+        cam = project.camera_of(photo)
+        io = None
+        if cam.kind == CameraKind.FILM:
+            fm = project.fiducials
+            sel = np.flatnonzero(fm.photo == photo)
+            marks = fm.mark[sel].tolist()
+            calibrated = np.array([cam.fiducials_mm[m] for m in marks])
+            io = fit_interior(fm.xy[sel], calibrated, cam.interior_orientation, photo, marks)
+            interior.append(io)
+        xy = photo_mm_from_measured(project, photo, ip.xy[rows], io)
+        _check_inside_format(project, photo, rows, xy, cam)
+        if cam.kind == CameraKind.FILM:
+            sizes["interior_orientation"] = max(sizes["interior_orientation"], io.rms_um)
+        xy = xy - cam.principal_point_mm  # principal point
+        sizes["principal_point"] = max(sizes["principal_point"], float(np.hypot(*cam.principal_point_mm)) * 1000)
+        ideal = _invert_lens(cam, xy)  # lens distortion (radial table/coefficients, decentering)
+        sizes["lens_distortion"] = max(sizes["lens_distortion"], _max_shift_um(xy, ideal))
+        strip = strip_of[photo]
+        f = cam.focal_length_mm
+        if local and project.options.earth_curvature:
+            # earth curvature, classical image correction: dr = −r³ (H − h) / (2 R f²)
+            c = (strip.flying_height_m - strip.ground_height_m) / (2 * EARTH_RADIUS_M * f * f)
+            new = _invert_radial(ideal, lambda r, c=c: -c * r**3)
+            sizes["earth_curvature"] = max(sizes["earth_curvature"], _max_shift_um(ideal, new))
+            ideal = new
+        if project.options.refraction:
+            k = refraction_k(strip.flying_height_m, strip.ground_height_m)
+            new = _invert_radial(ideal, lambda r, k=k, f=f: k * (r + r**3 / (f * f)))  # dr = K (r + r³/f²)
+            sizes["refraction"] = max(sizes["refraction"], _max_shift_um(ideal, new))
+            ideal = new
+        xy_out[rows] = ideal
+        unit = measurement_unit_mm(project, photo, io)
+        given = ip.sigma[rows]
+        sigma_out[rows] = np.where(np.isnan(given), project.weights.image_um / 1000.0, given * unit)
+    return Refined(xy_mm=xy_out, sigma_mm=sigma_out, interior=interior, corrections_um=sizes)
+
+
+def _check_inside_format(project: Project, photo: str, rows: np.ndarray, xy_mm: np.ndarray, cam: Camera) -> None:
+    """After interior orientation every point must lie on the photo (or near it)."""
+    if cam.kind == CameraKind.FILM:
+        half = max(np.abs(np.array(list(cam.fiducials_mm.values()))).max() * 1.25, 10.0)
+    else:
+        half = 2.0 * cam.focal_length_mm + 150.0
+    bad = ~(np.abs(xy_mm) <= half).all(axis=1)
+    if bad.any():
+        k = np.flatnonzero(bad)[0]
+        r = rows[k]
+        ip = project.image_points
+        raise InputError(
+            f"{ip.where[r]}: point {str(ip.point[r])!r} on photo {photo!r} maps to ({xy_mm[k, 0]:.1f}, "
+            f"{xy_mm[k, 1]:.1f}) mm, outside the photo (|x|, |y| ≤ {half:.0f} mm); check its coordinates and units"
+        )
+
+
+def _max_shift_um(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.hypot(*(a - b).T).max(initial=0.0)) * 1000.0

@@ -1,0 +1,230 @@
+"""Steps 3–7 of the paper as one stage: strips formed (relative orientation, model
+coordinates, cantilever assembly), absolutely oriented, and adjusted by polynomials."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..bundle.initial import refine_resection
+from ..elassal import absolute, polynomial
+from ..elassal.cantilever import PhotoObs, StripSolution, assemble
+from ..errors import InputError, SolutionError
+from ..geometry import rotation
+from ..geometry.frames import LocalFrame
+from ..imaging.refine import Refined
+from ..project import Project
+from ..records import AbsoluteSummary, Adjustment, ControlLocal, Ground, StripOrientation
+from .control import has_partial_control, local_control
+from .progress import Progress
+
+SIGMA0_ALARM = 20.0  # control residuals this many sigmas off: the data are inconsistent, say so loudly
+
+
+def strip_method(project: Project, refined: Refined, frame: LocalFrame, control: ControlLocal, prog: Progress
+                 ) -> tuple[list[StripSolution], Ground, AbsoluteSummary, ControlLocal, Adjustment]:
+    """Steps 3–7 of the paper: strips formed and assembled, absolutely oriented, adjusted.
+
+    Returns (strips, ground, absolute-orientation summary, control, adjustment). Warnings
+    go into ``project.warnings`` (the pipeline's own copy of the project).
+    """
+    prog.stage("relative_orientation")
+    strips = form_strips(project, refined, prog)
+    prog.stage("absolute_orientation")
+    ground, ao = orient_strips(project, strips, control)
+    if has_partial_control(project):  # XY- and Z-only control placed at its solved position
+        control = local_control(project, frame, ground)
+        ground, ao = orient_strips(project, strips, control)
+    project.warnings[:0] = control_alarms(ao)
+    stats = Adjustment(sigma0=ao.sigma0, redundancy=ao.redundancy, iterations=ao.iterations)
+    if project.method == "strip" and project.options.polynomial_degree != 0:  # step 7
+        prog.stage("polynomial_adjustment")
+        before = check_rms_per_strip(strips, ground, control)
+        ground, poly = polynomial.adjust_ground(ground, strips, ground.transforms, control,
+                                                project.options.polynomial_degree)
+        after = check_rms_per_strip(strips, ground, control)
+        for entry in poly.per_strip:
+            entry["check_rms_before_m"] = before.get(entry["strip"])
+            entry["check_rms_after_m"] = after.get(entry["strip"])
+        project.warnings += poly.warnings
+        ground = resect_stations(project, refined, ground)
+        stats = Adjustment(sigma0=poly.sigma0, redundancy=poly.redundancy, iterations=stats.iterations,
+                           sigma0_source="polynomial strip/block adjustment (weighted control and tie residuals)",
+                           polynomial=polynomial.report(poly))
+    return strips, ground, ao, control, stats
+
+
+def photo_observations(project: Project, refined: Refined, photos: list[str]) -> list[PhotoObs]:
+    ip = project.image_points
+    out = []
+    for p in photos:
+        rows = ip.rows_of(p)
+        order = np.argsort(ip.point[rows], kind="stable")
+        rows = rows[order]
+        out.append(PhotoObs(p, project.camera_of(p).focal_length_mm, ip.point[rows], refined.xy_mm[rows]))
+    return out
+
+
+def form_strips(project: Project, refined: Refined, prog: Progress) -> list[StripSolution]:
+    strips = []
+    for s in project.strips:
+        obs = photo_observations(project, refined, s.photos)
+        height = s.flying_height_m - s.ground_height_m
+        if height <= 0:
+            raise InputError(f"strip {s.name!r}: flying_height_m must be above ground_height_m")
+        strips.append(assemble(s.name, obs, height, cancel=prog.cancel_cb,
+                               progress=lambda f, m: prog.report(f, m)))
+    return strips
+
+
+def orient_strips(project: Project, strips: list[StripSolution], control: ControlLocal
+                  ) -> tuple[Ground, AbsoluteSummary]:
+    """Absolute orientation of every strip; strips short of control are tied to oriented neighbours."""
+    cidx = control.index()
+    placed: dict[str, list[np.ndarray]] = {}
+    per_strip: dict[str, StripOrientation] = {}
+    transforms: dict[str, absolute.Similarity] = {}
+    pending = list(strips)
+    while pending:
+        progress_made = False
+        for st in list(pending):
+            ids, strip_xyz, ground_xyz, sigma, kinds = [], [], [], [], []
+            for i, pid in enumerate(st.point_ids.tolist()):
+                k = cidx.get(pid)
+                if k is not None and control.used[k]:
+                    ids.append(pid)
+                    strip_xyz.append(st.points[i])
+                    ground_xyz.append(control.xyz[k])
+                    sigma.append(control.sigma[k])
+                    kinds.append("control")
+                elif pid in placed:  # a tie point with a strip already oriented
+                    ids.append(pid)
+                    strip_xyz.append(st.points[i])
+                    ground_xyz.append(np.mean(placed[pid], axis=0))
+                    sigma.append(np.array([0.05, 0.05, 0.05]))
+                    kinds.append("tie")
+            label = f"strip {st.name!r}"
+            try:
+                if not ids:
+                    raise SolutionError(f"{label}: no control point is measured in this strip")
+                ao = absolute.orient(np.array(strip_xyz), np.array(ground_xyz), np.array(sigma), label=label)
+            except SolutionError:
+                if len(pending) == 1 and not progress_made:
+                    raise
+                continue
+            transforms[st.name] = ao.transform
+            local_pts = ao.transform.apply(st.points)
+            for pid, xyz in zip(st.point_ids.tolist(), local_pts):
+                placed.setdefault(pid, []).append(xyz)
+            w = 1.0 / np.where(np.isfinite(ao.residual_m), np.array(sigma), np.inf) ** 2
+            vpv = float(np.nansum(w * np.nan_to_num(ao.residual_m) ** 2))
+            per_strip[st.name] = StripOrientation(
+                strip=st.name, n_points=ao.n_points, n_observations=ao.n_observations,
+                tie_points_used=int(sum(k == "tie" for k in kinds)),
+                mse_m=ao.mse_m, scale=ao.transform.scale,
+                omega_deg=math.degrees(ao.transform.angles_rad[0]),
+                phi_deg=math.degrees(ao.transform.angles_rad[1]),
+                kappa_deg=math.degrees(ao.transform.angles_rad[2]),
+                shift_m=ao.transform.shift.tolist(), iterations=ao.transform.iterations,
+                vpv=vpv, redundancy=ao.n_observations - 7,
+            )
+            pending.remove(st)
+            progress_made = True
+        if pending and not progress_made:
+            names = ", ".join(s.name for s in pending)
+            raise SolutionError(f"strip(s) {names}: too little control and no tie points to oriented strips")
+    ground = merge_strips(strips, transforms, placed)
+    ground.transforms = transforms
+    vpv = sum(s.vpv for s in per_strip.values())
+    red = sum(s.redundancy for s in per_strip.values())
+    summary = AbsoluteSummary(
+        per_strip=list(per_strip.values()),
+        mse_m=_combined_mse(per_strip),
+        sigma0=math.sqrt(vpv / red) if red > 0 else float("nan"),
+        redundancy=red,
+        iterations=max(s.iterations for s in per_strip.values()),
+    )
+    return ground, summary
+
+
+def control_alarms(ao: AbsoluteSummary) -> list[str]:
+    """Warnings for strips whose control residuals are far beyond their standard deviations."""
+    out = []
+    for s in ao.per_strip:
+        ratio = math.sqrt(s.vpv / s.redundancy) if s.redundancy > 0 else 0.0
+        if ratio > SIGMA0_ALARM:
+            out.append(
+                f"strip {s.strip!r}: the control residuals after absolute orientation are {ratio:.0f} times their "
+                f"standard deviations (m.s.e. {s.mse_m:.2f} m): a wrong focal length, mixed-up control ids, "
+                "a wrong CRS or a blunder in the control"
+            )
+    return out
+
+
+def _combined_mse(per_strip: dict[str, StripOrientation]) -> float:
+    if len(per_strip) == 1:
+        return next(iter(per_strip.values())).mse_m
+    num = sum(s.mse_m ** 2 * (s.n_observations - 7) for s in per_strip.values() if s.n_observations > 7)
+    den = sum(s.n_observations - 7 for s in per_strip.values())
+    return math.sqrt(num / den) if den > 0 else float("nan")
+
+
+def merge_strips(strips, transforms, placed) -> Ground:
+    photo_ids, photo_strip, centres, rots = [], [], [], []
+    counts: dict[str, int] = {}
+    for st in strips:
+        tr = transforms[st.name]
+        photo_ids += st.photos
+        photo_strip += [st.name] * len(st.photos)
+        centres.append(tr.apply(st.centres))
+        rots.append(np.array([tr.rotate(r) for r in st.rotations]))
+        for pid, n in zip(st.point_ids.tolist(), st.n_photos.tolist()):
+            counts[pid] = counts.get(pid, 0) + n
+    ids = np.array(sorted(placed), dtype=str)
+    pts = np.array([np.mean(placed[p], axis=0) for p in ids.tolist()])
+    return Ground(photo_ids, photo_strip, np.vstack(centres), np.vstack(rots), ids, pts,
+                  np.array([counts[p] for p in ids.tolist()]))
+
+
+def check_rms_per_strip(strips: list[StripSolution], ground: Ground, control: ControlLocal) -> dict[str, dict]:
+    """RMS of given − computed (local frame) of the check points of each strip, E, N, H and n."""
+    gidx = {p: i for i, p in enumerate(ground.point_ids.tolist())}
+    checks = {p: control.xyz[k] for k, p in enumerate(control.ids.tolist()) if not control.used[k]}
+    out = {}
+    for st in strips:
+        ids = [p for p in st.point_ids.tolist() if p in checks and p in gidx]
+        if not ids:
+            continue
+        d = np.array([checks[p] - ground.points[gidx[p]] for p in ids])
+        rms = np.sqrt(np.mean(d**2, axis=0))
+        out[st.name] = {"n": len(ids), "E": float(rms[0]), "N": float(rms[1]), "H": float(rms[2])}
+    return out
+
+
+def resect_stations(project: Project, refined: Refined, ground: Ground) -> Ground:
+    """Exterior orientation of every photo by space resection on the adjusted points.
+
+    The polynomial corrects the points; the cameras' positions and attitudes are then the
+    ones that fit those points (weighted least squares on the collinearity equations,
+    started from the absolute orientation's stations).
+    """
+    ip = project.image_points
+    pidx = {p: i for i, p in enumerate(ground.photo_ids)}
+    qidx = {p: i for i, p in enumerate(ground.point_ids.tolist())}
+    rows = np.array([i for i in range(len(ip.photo)) if ip.photo[i] in pidx and ip.point[i] in qidx], dtype=int)
+    obs_p = np.array([pidx[p] for p in ip.photo[rows]], dtype=int)
+    xyz = ground.points[[qidx[p] for p in ip.point[rows]]]
+    f = np.array([project.camera_of(p).focal_length_mm for p in ground.photo_ids])
+    angles = rotation.angles(ground.rotations)
+    c, ang, ok = refine_resection(obs_p, xyz, refined.xy_mm[rows], refined.sigma_mm[rows], f,
+                                  ground.centres.copy(), angles.copy(), 30)
+    ok &= np.isfinite(c).all(axis=1) & np.isfinite(ang).all(axis=1)
+    ok &= np.bincount(obs_p, minlength=len(f)) >= 3
+    centres = np.where(ok[:, None], c, ground.centres)
+    rotations = np.where(ok[:, None, None], rotation.matrix(*np.where(ok[:, None], ang, angles).T), ground.rotations)
+    for j in np.flatnonzero(~ok):
+        project.warnings.append(f"photo {ground.photo_ids[j]!r}: resection on the adjusted points failed; "
+                                "its orientation is the absolute orientation's")
+    ground.centres, ground.rotations = centres, rotations
+    return ground

@@ -1,0 +1,508 @@
+"""Reading and checking project.toml and its tables (docs/format.md §2–3).
+
+``read_project(path)`` returns a :class:`Project` whose ids are resolved and whose values
+are typed and checked; every problem a user can cause is an :class:`InputError` naming
+the file, the key or line, and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .model import (IO_MODELS, Camera, CameraKind, Control, ControlType, FiducialMarks, ImagePoints, Options,
+                    PhotoInfo, Project, Strip, Weights, group_rows)
+from .tables import read_table
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+
+# ---------------------------------------------------------------------------------------
+# TOML helpers
+
+
+class _Section:
+    """A TOML table with typed getters whose errors name the file and the key."""
+
+    def __init__(self, data: dict, name: str, file: str):
+        if not isinstance(data, dict):
+            raise InputError(f"{file}: [{name}] must be a table, got {type(data).__name__}")
+        self.data, self.name, self.file = data, name, file
+
+    def _where(self, key: str) -> str:
+        return f"{self.file}: [{self.name}] {key}"
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def number(self, key: str, default=None, positive: bool = False) -> float:
+        if key not in self.data:
+            if default is None:
+                raise InputError(f"{self._where(key)} is missing; a number was expected")
+            return default
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"{self._where(key)} should be a number, got {v!r}")
+        if positive and v <= 0:
+            raise InputError(f"{self._where(key)} must be positive, got {v!r}")
+        return float(v)
+
+    def vector(self, key: str, n: int | None = None, default=None) -> np.ndarray | None:
+        if key not in self.data:
+            return default
+        v = self.data[key]
+        if not isinstance(v, list) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v
+        ):
+            raise InputError(f"{self._where(key)} should be a list of numbers, got {v!r}")
+        if n is not None and len(v) != n:
+            raise InputError(f"{self._where(key)} should have {n} numbers, got {len(v)}")
+        return np.array(v, dtype=float)
+
+    def text(self, key: str, default=None, choices=None) -> str:
+        if key not in self.data:
+            if default is None:
+                raise InputError(f"{self._where(key)} is missing; a string was expected")
+            return default
+        v = self.data[key]
+        if not isinstance(v, str):
+            raise InputError(f"{self._where(key)} should be a string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise InputError(f"{self._where(key)} must be one of {', '.join(choices)}; got {v!r}")
+        return v
+
+    def boolean(self, key: str, default: bool) -> bool:
+        v = self.data.get(key, default)
+        if not isinstance(v, bool):
+            raise InputError(f"{self._where(key)} should be true or false, got {v!r}")
+        return v
+
+    def ids(self, key: str) -> list[str]:
+        v = self.data.get(key)
+        if not isinstance(v, list) or not v:
+            raise InputError(f"{self._where(key)} should be a non-empty list of photo ids, got {v!r}")
+        out = [str(x) if isinstance(x, (int, str)) and not isinstance(x, bool) else None for x in v]
+        if None in out:
+            raise InputError(f"{self._where(key)}: photo ids must be strings, got {v!r}")
+        return out
+
+
+def _read_camera(sec: _Section) -> Camera:
+    f = sec.number("focal_length_mm", positive=True)
+    pp = sec.vector("principal_point_mm", 2, default=np.zeros(2))
+    fid = sec.data.get("fiducials_mm")
+    fiducials: dict[str, np.ndarray] = {}
+    if fid is not None:
+        fs = _Section(fid, f"{sec.name}.fiducials_mm", sec.file)
+        for k in fs.data:
+            fiducials[str(k)] = fs.vector(k, 2)
+    pixel = sec.number("pixel_size_mm", default=math.nan)
+    if fiducials and math.isfinite(pixel):
+        raise InputError(f"{sec.file}: [{sec.name}] has both fiducials_mm and pixel_size_mm; give one")
+    if fiducials:
+        kind = CameraKind.FILM
+        if len(fiducials) < 2:
+            raise InputError(f"{sec.file}: [{sec.name}.fiducials_mm] needs at least 2 marks, got {len(fiducials)}")
+    elif math.isfinite(pixel):
+        kind = CameraKind.DIGITAL
+        if pixel <= 0:
+            raise InputError(f"{sec.file}: [{sec.name}] pixel_size_mm must be positive, got {pixel}")
+    else:
+        kind = CameraKind.PHOTO_MM
+    size = sec.vector("image_size_px", 2)
+    if kind == CameraKind.DIGITAL and size is None:
+        raise InputError(f"{sec.file}: [{sec.name}] image_size_px = [columns, rows] is needed with pixel_size_mm")
+    io = sec.text("interior_orientation", "affine", choices=list(IO_MODELS))
+    r_tab = sec.vector("radial_distortion_radius_mm")
+    dr_tab = sec.vector("radial_distortion_um")
+    if (r_tab is None) != (dr_tab is None):
+        raise InputError(
+            f"{sec.file}: [{sec.name}] radial_distortion_radius_mm and radial_distortion_um go together"
+        )
+    if r_tab is not None:
+        if len(r_tab) != len(dr_tab) or len(r_tab) < 2:
+            raise InputError(
+                f"{sec.file}: [{sec.name}] the radial distortion table needs ≥ 2 radii with as many values; "
+                f"got {len(r_tab)} radii and {len(dr_tab)} values"
+            )
+        if np.any(np.diff(r_tab) <= 0) or r_tab[0] < 0:
+            raise InputError(f"{sec.file}: [{sec.name}] radial_distortion_radius_mm must increase from ≥ 0")
+    k = sec.vector("radial_distortion_k")
+    if k is not None and r_tab is not None:
+        raise InputError(f"{sec.file}: [{sec.name}] give radial distortion as a table or as k, not both")
+    if k is not None and not 1 <= len(k) <= 4:
+        raise InputError(f"{sec.file}: [{sec.name}] radial_distortion_k takes 1 to 4 coefficients, got {len(k)}")
+    return Camera(
+        name=sec.name.split(".", 1)[-1],
+        focal_length_mm=f,
+        principal_point_mm=pp,
+        kind=kind,
+        interior_orientation=io,
+        fiducials_mm=fiducials,
+        pixel_size_mm=pixel,
+        image_size_px=(int(size[0]), int(size[1])) if size is not None else (0, 0),
+        radial_radius_mm=r_tab,
+        radial_dr_um=dr_tab,
+        radial_k=k,
+        decentering_p=sec.vector("decentering_p", 2),
+    )
+
+
+def _read_strip(sec: _Section, default_name: str) -> Strip:
+    return Strip(
+        name=str(sec.data.get("name", default_name)),
+        photos=sec.ids("photos"),
+        flying_height_m=sec.number("flying_height_m"),
+        ground_height_m=sec.number("ground_height_m", default=0.0),
+    )
+
+
+def read_project(path, method: str | None = None) -> Project:
+    """Read and check a project file and its tables."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except FileNotFoundError:
+        raise InputError(f"project file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"project file {path} cannot be read: {exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path.name}: not valid TOML: {exc}") from None
+    file = path.name
+    base = path.parent
+    proj = _Section(doc.get("project", {}), "project", file)
+    name = proj.text("name", path.stem)
+    crs = proj.text("crs")
+    method = method or proj.text("method", "strip", choices=["strip", "bundle"])
+    if method not in ("strip", "bundle"):
+        raise InputError(f"method must be strip or bundle, got {method!r}")
+
+    cameras: dict[str, Camera] = {}
+    if "camera" in doc:
+        cameras["default"] = _read_camera(_Section(doc["camera"], "camera", file))
+    for cname, cdata in doc.get("cameras", {}).items():
+        cameras[str(cname)] = _read_camera(_Section(cdata, f"cameras.{cname}", file))
+    if not cameras:
+        raise InputError(f"{file}: no [camera] table; the camera's focal_length_mm at least is needed")
+
+    if "strip" in doc and "strips" in doc:
+        raise InputError(f"{file}: give either [strip] or [[strips]], not both")
+    if "strip" in doc:
+        strips = [_read_strip(_Section(doc["strip"], "strip", file), "strip")]
+    elif "strips" in doc:
+        if not isinstance(doc["strips"], list):
+            raise InputError(f"{file}: strips must be an array of tables [[strips]]")
+        strips = [_read_strip(_Section(s, f"strips #{i + 1}", file), f"S{i + 1}") for i, s in enumerate(doc["strips"])]
+    else:
+        raise InputError(f"{file}: no [strip] or [[strips]]: the photos in flight order are needed")
+    seen: dict[str, str] = {}
+    for s in strips:
+        for p in s.photos:
+            if p in seen:
+                raise InputError(f"{file}: photo {p!r} is listed twice (strips {seen[p]!r} and {s.name!r})")
+            seen[p] = s.name
+    if len({s.name for s in strips}) != len(strips):
+        raise InputError(f"{file}: strip names must be unique")
+
+    meas = _Section(doc.get("measurements", {}), "measurements", file)
+    ctrl_sec = _Section(doc.get("control", {}), "control", file)
+    corr = _Section(doc.get("corrections", {}), "corrections", file)
+    wsec = _Section(doc.get("weights", {}), "weights", file)
+    adj = _Section(doc.get("adjustment", {}), "adjustment", file)
+    defaults = Weights()
+    weights = Weights(
+        image_um=wsec.number("image_um", defaults.image_um, positive=True),
+        control_xy_m=wsec.number("control_xy_m", defaults.control_xy_m, positive=True),
+        control_h_m=wsec.number("control_h_m", defaults.control_h_m, positive=True),
+        gnss_xy_m=wsec.number("gnss_xy_m", defaults.gnss_xy_m, positive=True),
+        gnss_h_m=wsec.number("gnss_h_m", defaults.gnss_h_m, positive=True),
+        imu_deg=wsec.number("imu_deg", defaults.imu_deg, positive=True),
+    )
+    degree = adj.data.get("polynomial_degree")
+    if degree is not None and (isinstance(degree, bool) or degree not in (0, 1, 2, 3)):
+        raise InputError(
+            f"{file}: [adjustment] polynomial_degree must be 1, 2 or 3 (0: absolute orientation only), got {degree!r}"
+        )
+    options = Options(
+        refraction=corr.boolean("refraction", True),
+        earth_curvature=corr.boolean("earth_curvature", True),
+        polynomial_degree=degree,
+        reject_blunders=adj.boolean("reject_blunders", False),
+        max_iterations=int(adj.number("max_iterations", 20, positive=True)),
+    )
+
+    photo_info = _read_photos(base, meas, cameras)
+    photos = [p for s in strips for p in s.photos]
+    photo_camera = {}
+    for p in photos:
+        cam = photo_info.camera.get(p)
+        if cam is None:
+            if len(cameras) > 1:
+                raise InputError(f"{file}: photo {p!r} has no camera; with several cameras a photos file is needed")
+            cam = next(iter(cameras))
+        photo_camera[p] = cam
+
+    image_points = _read_image_points(base / meas.text("image_points"))
+    fiducials = None
+    if any(c.kind == CameraKind.FILM for c in cameras.values()):
+        fiducials = _read_fiducials(base / meas.text("fiducial_marks"))
+    control = _read_control(base / ctrl_sec.text("file"), weights)
+
+    project = Project(
+        path=path, name=name, crs=crs, method=method, cameras=cameras, photo_camera=photo_camera,
+        strips=strips, image_points=image_points, fiducials=fiducials, control=control,
+        photo_info=photo_info, weights=weights, options=options,
+    )
+    _check(project)
+    return project
+
+
+def _read_photos(base: Path, meas: _Section, cameras: dict[str, Camera]) -> PhotoInfo:
+    info = PhotoInfo()
+    if not meas.has("photos"):
+        return info
+    t = read_table(base / meas.text("photos"), ["photo"], "photos")
+    for i, row in enumerate(t.rows):
+        p = t.text(i, "photo")
+        if p in info.camera or p in info.enh:
+            raise InputError(f"{t.where(i)}: photo {p!r} appears twice")
+        if row.get("camera"):
+            if row["camera"] not in cameras:
+                raise InputError(
+                    f"{t.where(i)}: camera {row['camera']!r} is not defined; cameras are {', '.join(cameras)}"
+                )
+            info.camera[p] = row["camera"]
+        if all(row.get(c, "") != "" for c in ("E", "N", "H")):
+            info.enh[p] = np.array([t.number(i, c) for c in ("E", "N", "H")])
+            info.sigma_xy_m[p] = t.number(i, "sigma_xy_m", required=False)
+            info.sigma_h_m[p] = t.number(i, "sigma_h_m", required=False)
+        if all(row.get(c, "") != "" for c in ("omega_deg", "phi_deg", "kappa_deg")):
+            info.angles_deg[p] = np.array([t.number(i, c) for c in ("omega_deg", "phi_deg", "kappa_deg")])
+    return info
+
+
+def _read_image_points(path: Path) -> ImagePoints:
+    t = read_table(path, ["photo", "point", "x", "y"], "image points")
+    n = len(t.rows)
+    if n == 0:
+        raise InputError(f"{path.name}: no image points")
+    photo = np.empty(n, dtype=object)
+    point = np.empty(n, dtype=object)
+    xy = np.empty((n, 2))
+    sigma = np.full(n, np.nan)
+    has_sigma = "sigma" in t.columns
+    seen: dict[tuple[str, str], int] = {}
+    for i in range(n):
+        photo[i], point[i] = t.text(i, "photo"), t.text(i, "point")
+        xy[i] = t.number(i, "x"), t.number(i, "y")
+        if has_sigma:
+            sigma[i] = t.number(i, "sigma", required=False)
+            if sigma[i] <= 0:
+                raise InputError(f"{t.where(i)}: sigma must be positive, got {sigma[i]}")
+        key = (photo[i], point[i])
+        if key in seen:
+            raise InputError(
+                f"{t.where(i)}: point {point[i]!r} on photo {photo[i]!r} is measured twice "
+                f"(also line {t.lines[seen[key]]})"
+            )
+        seen[key] = i
+    return ImagePoints(photo=photo.astype(str), point=point.astype(str), xy=xy, sigma=sigma,
+                       where=[t.where(i) for i in range(n)])
+
+
+def _read_fiducials(path: Path) -> FiducialMarks:
+    t = read_table(path, ["photo", "mark", "x", "y"], "fiducial marks")
+    n = len(t.rows)
+    photo, mark, xy = [], [], np.empty((n, 2))
+    seen = set()
+    for i in range(n):
+        photo.append(t.text(i, "photo"))
+        mark.append(t.text(i, "mark"))
+        xy[i] = t.number(i, "x"), t.number(i, "y")
+        if (photo[-1], mark[-1]) in seen:
+            raise InputError(f"{t.where(i)}: mark {mark[-1]!r} on photo {photo[-1]!r} is measured twice")
+        seen.add((photo[-1], mark[-1]))
+    return FiducialMarks(np.array(photo, dtype=str), np.array(mark, dtype=str), xy, [t.where(i) for i in range(n)])
+
+
+def _read_control(path: Path, weights: Weights) -> Control:
+    t = read_table(path, ["point", "E", "N", "H", "type"], "control")
+    n = len(t.rows)
+    ids, types = [], []
+    enh = np.full((n, 3), np.nan)
+    sigma = np.full((n, 3), np.nan)
+    seen: dict[str, int] = {}
+    valid = [c.value for c in ControlType]
+    for i in range(n):
+        pid = t.text(i, "point")
+        if pid in seen:
+            raise InputError(f"{t.where(i)}: control point {pid!r} appears twice (also line {t.lines[seen[pid]]})")
+        seen[pid] = i
+        typ = t.rows[i]["type"].upper()
+        if typ not in valid:
+            raise InputError(
+                f"{t.where(i)}: type of {pid!r} must be one of {', '.join(valid)}, got {t.rows[i]['type']!r}"
+            )
+        need_xy = typ in ("XYZ", "XY", "CHECK")
+        need_h = typ in ("XYZ", "Z", "CHECK")
+        enh[i, 0] = t.number(i, "E", required=need_xy)
+        enh[i, 1] = t.number(i, "N", required=need_xy)
+        enh[i, 2] = t.number(i, "H", required=need_h)
+        if typ == "XY":
+            enh[i, 2] = np.nan
+        if typ == "Z":
+            enh[i, :2] = np.nan
+        if typ == "CHECK" and not np.isfinite(enh[i]).all():
+            raise InputError(f"{t.where(i)}: check point {pid!r} needs E, N and H")
+        for k, c in enumerate(("sigma_E", "sigma_N", "sigma_H")):
+            if c in t.columns:
+                sigma[i, k] = t.number(i, c, required=False)
+                if sigma[i, k] <= 0:
+                    raise InputError(f"{t.where(i)}: {c} must be positive, got {sigma[i, k]}")
+        sigma[i, :2] = np.where(np.isnan(sigma[i, :2]), weights.control_xy_m, sigma[i, :2])
+        sigma[i, 2] = weights.control_h_m if np.isnan(sigma[i, 2]) else sigma[i, 2]
+        ids.append(pid)
+        types.append(typ)
+    return Control(point=np.array(ids, dtype=str), enh=enh, type=np.array(types, dtype=str), sigma=sigma,
+                   where=[t.where(i) for i in range(n)])
+
+
+def _check(project: Project) -> None:
+    """Cross-table checks: photos with measurements, marks in the camera, points seen twice."""
+    ip = project.image_points
+    photos = set(project.photos)
+    measured = set(ip.photo.tolist())
+    for s in project.strips:
+        for p in s.photos:
+            if p not in measured:
+                raise InputError(
+                    f"photo {p!r} of strip {s.name!r} has no measurements in {Path(ip.where[0].split(',')[0]).name}"
+                )
+    stray = sorted(measured - photos)
+    if stray:
+        project.warnings.append(
+            f"image points on photo(s) not in any strip are ignored: {', '.join(stray[:10])}"
+        )
+    fid = project.fiducials
+    fid_rows = group_rows(fid.photo) if fid is not None else {}
+    for p in project.photos:
+        cam = project.camera_of(p)
+        if cam.kind != CameraKind.FILM:
+            continue
+        rows = fid_rows.get(p, np.zeros(0, dtype=int))
+        need = IO_MODELS[cam.interior_orientation]
+        for r in rows:
+            if fid.mark[r] not in cam.fiducials_mm:
+                raise InputError(
+                    f"{fid.where[r]}: mark {str(fid.mark[r])!r} is not a fiducial of camera {cam.name!r} "
+                    f"(marks: {', '.join(cam.fiducials_mm)})"
+                )
+        if len(rows) < need:
+            raise InputError(
+                f"photo {p!r}: {len(rows)} fiducial mark(s) measured; {cam.interior_orientation} interior "
+                f"orientation needs at least {need}"
+            )
+    _check_units(project)
+    _check_flight_order(project)
+    in_strip = np.isin(ip.photo, list(photos))
+    pts, counts = np.unique(ip.point[in_strip], return_counts=True)
+    single = pts[counts < 2]
+    if project.method == "bundle":  # the bundle keeps a control point seen on one photo
+        used = project.control.point[project.control.type != "CHECK"]
+        single = single[~np.isin(single, used)]
+    if len(single):
+        project.warnings.append(
+            f"{len(single)} point(s) measured on one photo only are excluded: {', '.join(single[:10].tolist())}"
+            + (" …" if len(single) > 10 else "")
+        )
+    measured_pts = set(pts[counts >= 2].tolist())
+    if project.method == "bundle":
+        measured_pts |= set(pts[counts == 1].tolist())
+    unmeasured = [c for c in project.control.point.tolist() if c not in measured_pts]
+    if unmeasured:
+        project.warnings.append(
+            f"control point(s) not measured on two photos are not used: {', '.join(unmeasured[:10])}"
+        )
+
+
+def _check_units(project: Project) -> None:
+    """Pixels where mm are expected, and the reverse, judged from the magnitudes against the format."""
+    ip = project.image_points
+    for photo in project.photos:
+        cam = project.camera_of(photo)
+        rows = ip.rows_of(photo)
+        xy = ip.xy[rows]
+        if cam.kind == CameraKind.DIGITAL:
+            w, h = cam.image_size_px
+            fmt_mm = max(w, h) * cam.pixel_size_mm / 2
+            outside = (xy[:, 0] < -0.5) | (xy[:, 1] < -0.5) | (xy[:, 0] > w + 0.5) | (xy[:, 1] > h + 0.5)
+            if outside.any():
+                first = np.flatnonzero(outside)[0]
+                r = rows[first]
+                hint = (" They look like millimetres from the image centre; give pixels (column, row from the"
+                        " top-left corner)" if np.abs(xy).max() <= fmt_mm * 1.05 and (xy < 0).any() else "")
+                raise InputError(
+                    f"{ip.where[r]}: point {str(ip.point[r])!r} on photo {photo!r} at "
+                    f"({xy[first, 0]:g}, {xy[first, 1]:g}) is outside the {w} × {h} pixel image.{hint}"
+                )
+        elif cam.kind == CameraKind.PHOTO_MM:
+            limit = 2.0 * cam.focal_length_mm + 150.0  # no photo coordinate in mm is this large
+            big = np.abs(xy).max(axis=1) > limit
+            if big.any():
+                r = rows[np.flatnonzero(big)[0]]
+                raise InputError(
+                    f"{ip.where[r]}: point {str(ip.point[r])!r} on photo {photo!r} at "
+                    f"({ip.xy[r, 0]:g}, {ip.xy[r, 1]:g}) is far outside any photo format in mm "
+                    f"(|x|, |y| ≤ {limit:g}); are these pixels or comparator units? "
+                    "Give pixel_size_mm and image_size_px, or fiducials, in [camera]"
+                )
+
+
+def _check_flight_order(project: Project) -> None:
+    """Successive photos must overlap; a photo sharing more with a later one than its neighbour is out of order.
+
+    An error for the strip method, which needs the order; a warning for the bundle, which does not.
+    """
+    try:
+        _flight_order(project)
+    except InputError as exc:
+        if project.method != "bundle":
+            raise
+        project.warnings.append(f"{exc} (the bundle does not need the order; start values may be poorer)")
+
+
+def _flight_order(project: Project) -> None:
+    """Out of order: swapping two neighbours would increase the overlap of successive photos."""
+    ip = project.image_points
+    for s in project.strips:
+        sets = [set(ip.point[ip.rows_of(p)].tolist()) for p in s.photos]
+        n = len(sets)
+
+        def ov(i: int, j: int, sets=sets, n=n) -> int:
+            return len(sets[i] & sets[j]) if 0 <= i < n and 0 <= j < n else 0
+
+        for j in range(n - 1):
+            listed = ov(j - 1, j) + ov(j, j + 1) + ov(j + 1, j + 2)
+            swapped = ov(j - 1, j + 1) + ov(j + 1, j) + ov(j, j + 2)
+            if swapped > listed:
+                raise InputError(
+                    f"strip {s.name!r}: photos appear out of flight order: {s.photos[j]!r} and {s.photos[j + 1]!r} "
+                    f"overlap their neighbours better when swapped ({swapped} common points against {listed}); "
+                    "list the photos in [strip] photos in the order they were taken"
+                )
+        for j in range(n - 1):
+            if ov(j, j + 1) == 0:
+                raise InputError(
+                    f"strip {s.name!r}: photos {s.photos[j]!r} and {s.photos[j + 1]!r} share no measured point; "
+                    "successive photos of a strip must overlap (out of order, or a gap in the strip?)"
+                )

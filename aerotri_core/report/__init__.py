@@ -1,0 +1,1 @@
+"""report.html: sections and tables, and the plots."""

@@ -1,0 +1,128 @@
+"""Writing a Solution: CSV tables, report.json, GeoJSON (CONTRACT §4), atomically.
+
+Every file is first written into a staging folder beside the outputs and then moved into
+place with ``os.replace``; a run that fails before that leaves the previous outputs as
+they were.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from ..errors import AerotriError
+from ..solution import COLUMNS, Solution, cell
+
+CSV_FILES = {"points": "points.csv", "photos": "photos.csv", "models": "models.csv",
+             "image_residuals": "image_residuals.csv"}
+
+
+def _clean(obj):
+    """JSON-safe: NaN and infinities become null; numpy scalars become Python numbers."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if hasattr(obj, "tolist"):
+        return _clean(obj.tolist())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    return obj
+
+
+def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(columns)
+        for r in rows:
+            w.writerow([cell(r.get(c)) for c in columns])
+
+
+def geojson(solution: Solution, table: str) -> dict:
+    """Points or photos as a GeoJSON FeatureCollection in the project CRS (named in ``crs``)."""
+    feats = []
+    for r in solution.table(table):
+        props = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+        feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [r["E"], r["N"], r["H"]]},
+                      "properties": props})
+    out = {"type": "FeatureCollection", "name": f"{solution.name} {table}", "features": feats}
+    if solution.crs.upper() != "LOCAL":
+        out["crs"] = {"type": "name", "properties": {"name": _crs_urn(solution.crs)}}
+    return out
+
+
+def footprints_geojson(solution: Solution) -> dict:
+    """Photo footprints as GeoJSON polygons in the project CRS."""
+    feats = [{"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [f["ring"]]},
+              "properties": {"photo": f["photo"], "strip": f["strip"]}} for f in solution.footprints]
+    out = {"type": "FeatureCollection", "name": f"{solution.name} footprints", "features": feats}
+    if solution.crs.upper() != "LOCAL":
+        out["crs"] = {"type": "name", "properties": {"name": _crs_urn(solution.crs)}}
+    return out
+
+
+def _crs_urn(crs: str) -> str:
+    if crs.upper().startswith("EPSG:"):
+        return f"urn:ogc:def:crs:EPSG::{crs.split(':', 1)[1]}"
+    return crs
+
+
+@contextmanager
+def staged(out_dir, prefix: str = ".aerotri-staging-"):
+    """A staging folder inside ``out_dir``; when the block succeeds, every file written into it
+    is moved into ``out_dir`` with ``os.replace`` (atomic per file), else nothing is moved.
+
+    Yields (staging folder, list of moved paths — filled on success).
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=prefix, dir=out))
+    except OSError as exc:
+        raise AerotriError(f"output folder {out} cannot be written: {exc.strerror or exc}") from None
+    moved: list[Path] = []
+    try:
+        yield stage, moved
+        for path in sorted(stage.iterdir()):
+            os.chmod(path, 0o644)
+            os.replace(path, out / path.name)
+            moved.append(out / path.name)
+    except OSError as exc:
+        raise AerotriError(f"files cannot be written to {out}: {exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def write_text_files(out_dir, files: dict[str, str], prefix: str = ".aerotri-staging-") -> list[Path]:
+    """Write ``{name: text}`` into ``out_dir`` atomically; return the paths, in the order given."""
+    with staged(out_dir, prefix) as (stage, _):
+        for name, text in files.items():
+            (stage / name).write_text(text, encoding="utf-8")
+    return [Path(out_dir) / name for name in files]
+
+
+def write_outputs(solution: Solution, out_dir) -> list[Path]:
+    """Every output of CONTRACT §4 into ``out_dir``, atomically."""
+    with staged(out_dir) as (stage, moved):
+        for table, name in CSV_FILES.items():
+            _write_csv(stage / name, COLUMNS[table], solution.table(table))
+        with open(stage / "report.json", "w", encoding="utf-8") as fh:
+            json.dump(_clean(solution.report), fh, indent=2, allow_nan=False)
+        for table in ("points", "photos"):
+            with open(stage / f"{table}.geojson", "w", encoding="utf-8") as fh:
+                json.dump(_clean(geojson(solution, table)), fh, allow_nan=False)
+        with open(stage / "footprints.geojson", "w", encoding="utf-8") as fh:
+            json.dump(_clean(footprints_geojson(solution)), fh, allow_nan=False)
+        try:
+            from ..report.html import write_html
+        except ImportError:
+            write_html = None
+        if write_html is not None:
+            write_html(solution, stage / "report.html")
+    return moved

@@ -1,0 +1,1 @@
+"""The simulator of flights with their truth, and flight planning by simulation."""
