@@ -14,9 +14,12 @@ Importing the package is cheap: the stages load on the first call.
 
 from __future__ import annotations
 
+from . import _proj_env
 from ._version import __version__
 from .errors import AerotriError, Cancelled, InputError, SolutionError
 from .solution import Solution
+
+_proj_env.configure()
 
 
 def run(project_path, method=None, progress=None, cancel=None, overrides=None) -> Solution:

@@ -1,6 +1,6 @@
 """The result of a run, as plain tables: what the CLI writes and the plugin turns into layers.
 
-Each table is a list of dicts whose keys are the CSV columns of CONTRACT §4, in order
+Each table is a list of dicts whose keys are the CSV columns of docs/format.md §4, in order
 (``COLUMNS``). Values are ``float`` (NaN where not estimated or not applicable, written
 as an empty cell), ``int`` or ``str``. Coordinates are in the project CRS.
 """

@@ -1,4 +1,4 @@
-"""Reading the CSV tables of CONTRACT §3: header checks, typed columns, errors that name the row.
+"""Reading the CSV tables of docs/format.md §3: header checks, typed columns, errors that name the row.
 
 Accepted: UTF-8 with or without a BOM, LF or CRLF line ends, blank lines, comment lines
 starting with ``#`` before the header. Unknown columns are ignored. A cell that should be

@@ -1,4 +1,4 @@
-"""report.html: the run's report for a person, one self-contained file (CONTRACT §4).
+"""report.html: the run's report for a person, one self-contained file (docs/format.md §4).
 
 Tables and plots (PNG drawn by matplotlib's Agg canvas on a bare ``Figure``, never
 ``pyplot``, so no GUI backend is touched and the host's global backend is left alone),

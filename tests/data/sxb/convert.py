@@ -1,4 +1,4 @@
-"""Convert DBAT's Strasbourg (sxb) block into an aerotri project (CONTRACT §2, §3).
+"""Convert DBAT's Strasbourg (sxb) block into an aerotri project (docs/format.md §2, §3).
 
     python tests/data/sxb/convert.py [SOURCE_DIR] [OUT_DIR]
 
