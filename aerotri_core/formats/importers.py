@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import math
 import re
 import sys
@@ -30,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..project.toml_writer import dumps
 from ..results.output import write_text_files
 
 if sys.version_info >= (3, 11):
@@ -742,32 +742,23 @@ def photos_csv(photos: list[PhotoPosition]) -> str:
                      [[p.photo, *map(float, p.enh), float(p.sigma_xy_m), float(p.sigma_h_m)] for p in photos])
 
 
-def _toml_list(values) -> str:
-    return "[" + ", ".join(json.dumps(v) if isinstance(v, str) else repr(v) for v in values) + "]"
-
-
 def project_toml(p: ImportedProject) -> str:
-    s, c = json.dumps, p.camera
-    lines = [f"# {h}" for h in p.header]
-    lines += ["[project]", f"name = {s(p.name)}", f"crs = {s(p.crs)}", f"method = {s(p.method)}", "",
-              "[camera]", f"focal_length_mm = {c.focal_length_mm!r}",
-              f"principal_point_mm = {_toml_list([float(v) for v in c.principal_point_mm])}",
-              f"pixel_size_mm = {c.pixel_size_mm!r}", f"image_size_px = {_toml_list(list(c.image_size_px))}"]
+    c = p.camera
+    camera = {"focal_length_mm": c.focal_length_mm, "principal_point_mm": [float(v) for v in c.principal_point_mm],
+              "pixel_size_mm": c.pixel_size_mm, "image_size_px": list(c.image_size_px)}
     if c.radial_k:
-        lines.append(f"radial_distortion_k = {_toml_list([float(v) for v in c.radial_k])}")
+        camera["radial_distortion_k"] = [float(v) for v in c.radial_k]
     if c.decentering_p:
-        lines.append(f"decentering_p = {_toml_list([float(v) for v in c.decentering_p])}")
-    lines += ["", "[measurements]", 'image_points = "image_points.csv"']
+        camera["decentering_p"] = [float(v) for v in c.decentering_p]
+    measurements = {"image_points": "image_points.csv"}
     if p.photos:
-        lines.append('photos = "photos.csv"')
-    lines += ["", "[control]", 'file = "control.csv"', ""]
-    for st in p.strips:
-        lines += ["[[strips]]", f"name = {s(st.name)}", f"photos = {_toml_list(st.photos)}",
-                  f"flying_height_m = {round(st.flying_height_m, 3)!r}",
-                  f"ground_height_m = {round(st.ground_height_m, 3)!r}", ""]
-    lines += ["[corrections]", f"refraction = {str(p.refraction).lower()}",
-              f"earth_curvature = {str(p.earth_curvature).lower()}", ""]
-    return "\n".join(lines)
+        measurements["photos"] = "photos.csv"
+    data = {"project": {"name": p.name, "crs": p.crs, "method": p.method}, "camera": camera,
+            "measurements": measurements, "control": {"file": "control.csv"},
+            "strips": [{"name": st.name, "photos": list(st.photos), "flying_height_m": round(st.flying_height_m, 3),
+                        "ground_height_m": round(st.ground_height_m, 3)} for st in p.strips] or None,
+            "corrections": {"refraction": bool(p.refraction), "earth_curvature": bool(p.earth_curvature)}}
+    return dumps(data, comments=p.header)
 
 
 def write_files(out_dir, files: dict[str, str], force: bool) -> list[Path]:
