@@ -9,6 +9,7 @@ RESOURCES_DIR = PLUGIN_DIR / "resources"
 ICON_PATH = RESOURCES_DIR / "icons" / "aerotri.svg"
 STYLES_DIR = RESOURCES_DIR / "styles"
 SAMPLE_PROJECT = RESOURCES_DIR / "sample" / "project.toml"
+I18N_DIR = PLUGIN_DIR / "i18n"  # aerotri_<locale>.qm translations, when there are some
 
 
 def style_path(name: str) -> str:

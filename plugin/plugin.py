@@ -2,14 +2,46 @@
 
 from __future__ import annotations
 
+import sys
+
 from qgis.core import QgsApplication
+from qgis.PyQt.QtCore import QCoreApplication, QLocale, QSettings, QTranslator
 from qgis.PyQt.QtGui import QIcon
 from qgis.PyQt.QtWidgets import QAction
 
-from .paths import icon_path
-from .provider import AerotriProvider
+from .paths import I18N_DIR, icon_path
+from .processing.provider import AerotriProvider
 
 MENU = "&aerotri"
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate("AerotriPlugin", text)
+
+
+def translation_file(locale: str | None = None) -> str | None:
+    """``i18n/aerotri_<locale>.qm`` (then ``aerotri_<language>.qm``) for QGIS's user locale, if
+    the plugin ships one; None for none (the texts stay English)."""
+    if locale is None:
+        locale = str(QSettings().value("locale/userLocale", "") or QLocale().name())
+    for name in dict.fromkeys((locale, locale[:2])):
+        path = I18N_DIR / f"aerotri_{name}.qm"
+        if name and path.is_file():
+            return str(path)
+    return None
+
+
+def forget_modules(package: str) -> list[str]:
+    """Drop every module of the plugin package from ``sys.modules``; the names dropped.
+
+    QGIS's unload forgets the modules its import hook saw, which misses the parent packages
+    of modules imported by relative imports (``aerotri.processing``, ``aerotri.aerotri_core.results``,
+    …); without this a reload would run with some stale modules.
+    """
+    gone = [name for name in sys.modules if name.startswith(package + ".")]
+    for name in gone:
+        del sys.modules[name]
+    return gone
 
 
 class AerotriPlugin:
@@ -21,6 +53,17 @@ class AerotriPlugin:
         self.provider: AerotriProvider | None = None
         self.action: QAction | None = None
         self.dialog = None  # the AerotriDialog, made on first use
+        self.translator: QTranslator | None = None
+        self._install_translator()
+
+    def _install_translator(self) -> None:
+        path = translation_file()
+        if path is None:
+            return
+        translator = QTranslator()
+        if translator.load(path):
+            QCoreApplication.installTranslator(translator)
+            self.translator = translator
 
     # --- Processing -------------------------------------------------------------------
     def initProcessing(self) -> None:  # noqa: N802 - QGIS API name
@@ -34,9 +77,9 @@ class AerotriPlugin:
         self.initProcessing()
         if self.iface is None:
             return
-        self.action = QAction(QIcon(icon_path()), "Aerotriangulation…", self.iface.mainWindow())
+        self.action = QAction(QIcon(icon_path()), tr("Aerotriangulation…"), self.iface.mainWindow())
         self.action.setObjectName("aerotriRunAction")
-        self.action.setToolTip("aerotri: analytical aerotriangulation of aerial photographs")
+        self.action.setToolTip(tr("aerotri: analytical aerotriangulation of aerial photographs"))
         self.action.triggered.connect(self.show_dialog)
         self.iface.addPluginToMenu(MENU, self.action)
         self.iface.addToolBarIcon(self.action)
@@ -44,7 +87,7 @@ class AerotriPlugin:
     def show_dialog(self) -> None:
         """Show (and make on first use) the aerotri dialog."""
         if self.dialog is None:
-            from .dialog import AerotriDialog
+            from .gui.dialog import AerotriDialog
 
             self.dialog = AerotriDialog(self.iface, self.iface.mainWindow())
         self.dialog.show()
@@ -66,3 +109,7 @@ class AerotriPlugin:
         if self.provider is not None:
             QgsApplication.processingRegistry().removeProvider(self.provider)
             self.provider = None
+        if self.translator is not None:
+            QCoreApplication.removeTranslator(self.translator)
+            self.translator = None
+        forget_modules(__package__)

@@ -92,7 +92,7 @@ def test_strips_editor(plugin, qtbot):
     plugin.dialog.mode_assemble.setChecked(True)
     plugin.dialog.assemble.setCurrentWidget(plugin.dialog.assemble.strips)
     strips = plugin.dialog.assemble.strips
-    errors = sys.modules["aerotri.strips_widget"]
+    errors = sys.modules["aerotri.gui.strips_widget"]
     strips.set_photos(["3", "1", "2"])
     strips.photo_list.setCurrentRow(0)
     qtbot.mouseClick(strips.buttons["Down"], Qt.LeftButton)

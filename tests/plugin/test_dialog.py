@@ -83,7 +83,7 @@ def test_dialog_runs_the_sample(plugin, iface, qtbot, sample_project, cli_output
     assert (tmp_path / "out" / "points.csv").is_file()
     report = tmp_path / "out" / "report.html"
     opened = []
-    monkeypatch.setattr(sys.modules["aerotri.runner"].QDesktopServices, "openUrl",
+    monkeypatch.setattr(sys.modules["aerotri.gui.runner"].QDesktopServices, "openUrl",
                         lambda url: opened.append(url.toLocalFile()) or True)
     assert dialog.report_button.isEnabled() == report.is_file()
     if report.is_file():
@@ -114,7 +114,7 @@ def test_cancel_adds_nothing(plugin, iface, qtbot, sample_project, monkeypatch):
     dialog.project_file.setFilePath(str(sample_project))
     dialog.output_dir.setFilePath("")
     before = QgsProject.instance().count()
-    task_class = sys.modules["aerotri.task"].TriangulationTask
+    task_class = sys.modules["aerotri.gui.task"].TriangulationTask
     clicked = threading.Event()
     report = task_class._progress
 
@@ -183,7 +183,7 @@ def test_assemble_incomplete_form_says_what_is_missing(plugin, qtbot, tmp_path):
     dialog = open_dialog(plugin)
     dialog.mode_assemble.setChecked(True)
     form = dialog.assemble
-    from_module = sys.modules["aerotri.assemble_widget"]
+    from_module = sys.modules["aerotri.gui.assemble_widget"]
     with pytest.raises(from_module.AssembleError, match="where to save"):
         form.save()
     form.save_path.setFilePath(str(tmp_path / "p.toml"))

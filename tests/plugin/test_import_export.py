@@ -150,7 +150,7 @@ def odm_block(plugin, tmp_path) -> dict:
 
 
 def test_import_options_are_the_parsers(plugin, tmp_path):
-    importing = plugin_module("importing")
+    importing = plugin_module("gui.importing")
     parser = plugin_module("aerotri_core.formats.importers")._parser()
     camera = importing.CameraFields(123.9392, 0.006, (8858, 12996), (26.577, 38.811), from_corner=True)
     cases = [
@@ -332,7 +332,7 @@ def test_unexpected_error_in_an_import_does_not_escape(plugin, iface, qtbot, tmp
     def broken(_request):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(sys.modules["aerotri.import_form"], "run_import", broken)
+    monkeypatch.setattr(sys.modules["aerotri.gui.import_form"], "run_import", broken)
     qtbot.mouseClick(form.import_button, Qt.LeftButton)  # returns: nothing escaped into Qt
     assert messages(iface, Qgis.Critical) == ["aerotri:unexpected error in aerotri: RuntimeError: boom"]
     assert form.isVisible() and not (tmp_path / "out").exists()
@@ -351,7 +351,7 @@ def test_incomplete_form_warns_in_the_form(plugin, iface, qtbot):
     form.out_dir.setFilePath("/tmp/somewhere")
     while form.image_point_files.table.rowCount():
         form.image_point_files.table.removeRow(0)
-    with pytest.raises(sys.modules["aerotri.import_form"].FormError, match="image points"):
+    with pytest.raises(sys.modules["aerotri.gui.import_form"].FormError, match="image points"):
         form.request()
 
 
@@ -370,7 +370,7 @@ def test_save_layers_to_geopackage(plugin, iface, qtbot, sample_project, tmp_pat
 
     gpkg = tmp_path / "saved" / "result.gpkg"
     asked = []
-    monkeypatch.setattr(sys.modules["aerotri.dialog"].QFileDialog, "getSaveFileName",
+    monkeypatch.setattr(sys.modules["aerotri.gui.dialog"].QFileDialog, "getSaveFileName",
                         lambda *args: asked.append(args) or (str(gpkg.with_suffix("")), "GeoPackage (*.gpkg)"))
     clear_messages(iface)
     qtbot.mouseClick(dialog.gpkg_button, Qt.LeftButton)
@@ -429,7 +429,7 @@ def test_save_to_geopackage_failure_goes_to_the_message_bar(plugin, iface, qtbot
 
 def test_local_crs_survives_the_geopackage(plugin, tmp_path):
     """A LOCAL result keeps its engineering CRS in the GeoPackage (not an "undefined" SRS)."""
-    gpkg_module, layers_module = plugin_module("gpkg"), plugin_module("layers")
+    gpkg_module, layers_module = plugin_module("qgis_io.gpkg"), plugin_module("qgis_io.layers")
     crs = layers_module.solution_crs("LOCAL")
     layer = layers_module.memory_layer([{"point": "1", "E": 10.0, "N": 20.0, "H": 5.0}], ["point", "E", "N", "H"],
                                        "ground points", True, crs)

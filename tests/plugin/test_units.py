@@ -1,5 +1,6 @@
-"""The plugin's small pieces: the TOML writer, path rewriting, table → layer conversion, a
-LOCAL project (no CRS), control from a layer. Modules come from the packaged plugin."""
+"""The plugin's small pieces: table → layer conversion, a LOCAL project (no CRS), the
+message with an "Open report" button. Modules come from the packaged plugin. (The TOML
+writer and the path rewriting are the core's now: tests/core/test_project_files.py.)"""
 
 from __future__ import annotations
 
@@ -18,44 +19,9 @@ def module(name: str):
         __import__(f"aerotri.{name}", fromlist=["_"])
 
 
-def test_toml_writer_round_trip(plugin, sample_project):
-    project_file = module("project_file")
-    with open(sample_project, "rb") as fh:
-        data = tomllib.load(fh)
-    assert tomllib.loads(project_file.dumps(data)) == data
-    tricky = {
-        "project": {"name": 'Strip "A" \\ ünïcode\nline 2\t\x01', "crs": "LOCAL", "method": "bundle"},
-        "camera": {"focal_length_mm": 152.0, "principal_point_mm": [0.0, -1e-05], "fiducials_mm":
-                   {"1": [-113.0, 0.0], "a b": [1.5, 2.5]}},
-        "cameras": {"wide": {"focal_length_mm": 88.5, "image_size_px": [100, 200]}},
-        "strips": [{"name": "S1", "photos": ["0012", "13"], "flying_height_m": 1720.0},
-                   {"name": "S2", "photos": ["14", "15"], "flying_height_m": 1e4}],
-        "corrections": {"refraction": False, "earth_curvature": True},
-        "weights": {"image_um": 5, "skip": None},
-    }
-    back = tomllib.loads(project_file.dumps(tricky))
-    del tricky["weights"]["skip"]
-    assert back == tricky
-    assert '"1" = [-113.0, 0.0]' in project_file.dumps(tricky)
-
-
-def test_paths_made_absolute(plugin, tmp_path):
-    project_file = module("project_file")
-    data = {"project": {"name": "x", "crs": "LOCAL"},
-            "measurements": {"image_points": "tables/ip.csv", "fiducial_marks": "/abs/f.csv"},
-            "control": {"file": "control.csv"}, "strip": {"photos": ["1", "2"]}}
-    out = project_file.with_absolute_paths(data, tmp_path)
-    assert out["measurements"]["image_points"] == str((tmp_path / "tables" / "ip.csv").resolve())
-    assert out["measurements"]["fiducial_marks"] == "/abs/f.csv"
-    assert out["control"]["file"] == str((tmp_path / "control.csv").resolve())
-    assert out["strip"] == data["strip"] and out["project"] == data["project"]
-    assert data["control"]["file"] == "control.csv"  # the input is not changed
-    assert project_file.relative_path(tmp_path / "a" / "b.csv", tmp_path) == "a/b.csv"
-
-
 def test_solution_tables_become_layers(plugin):
-    layers = module("layers")
-    Solution = module("aerotri_core.solution").Solution  # noqa: N806
+    layers = module("qgis_io.layers")
+    Solution = module("core").Solution  # noqa: N806
     nan = math.nan
     solution = Solution(
         name="unit", method="strip", crs="LOCAL", crs_wkt="",
@@ -76,7 +42,7 @@ def test_solution_tables_become_layers(plugin):
     assert not points.crs().isGeographic()
     assert "LOCAL" in points.abstract() and "LOCAL" in made.photos.abstract()
     names = points.fields().names()
-    assert names[:12] == module("aerotri_core.solution").POINT_COLUMNS and names[-1] == "extra"
+    assert names[:12] == module("core").COLUMNS["points"] and names[-1] == "extra"
     rows = layer_rows(points, "point")
     assert set(rows) == {"0012", "12"}
     assert rows["0012"]["sigma_E"] is None and rows["12"]["sigma_E"] == 0.01
@@ -134,7 +100,7 @@ def test_message_with_open_report_button(plugin, qtbot, tmp_path, monkeypatch):
     from qgis.PyQt.QtCore import Qt
     from qgis.PyQt.QtWidgets import QPushButton
 
-    runner = module("runner")
+    runner = module("gui.runner")
     report = tmp_path / "report.html"
     report.write_text("<html></html>", encoding="utf-8")
     opened = []

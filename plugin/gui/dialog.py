@@ -7,7 +7,7 @@ import tempfile
 
 from qgis.core import Qgis
 from qgis.gui import QgsFileWidget, QgsMessageBar
-from qgis.PyQt.QtCore import Qt
+from qgis.PyQt.QtCore import QT_TRANSLATE_NOOP, QCoreApplication, Qt
 from qgis.PyQt.QtGui import QIcon
 from qgis.PyQt.QtWidgets import (
     QButtonGroup,
@@ -27,14 +27,22 @@ from qgis.PyQt.QtWidgets import (
     QWidget,
 )
 
+from ..core import AerotriError
+from ..paths import SAMPLE_PROJECT, icon_path
+from ..qgis_io.gpkg import save_group
 from .assemble_widget import AssembleError, AssembleWidget
-from .gpkg import save_group
 from .import_form import ImportDialog
 from .importing import ImportResult
-from .paths import SAMPLE_PROJECT, icon_path
 from .runner import RunController, open_report
 
-METHOD_CHOICES = [(None, "As in the project file"), ("strip", "strip"), ("bundle", "bundle")]
+CONTEXT = "AerotriDialog"
+#: (``[project] method`` override or None, label)
+METHOD_CHOICES = [(None, QT_TRANSLATE_NOOP(CONTEXT, "As in the project file")),
+                  ("strip", QT_TRANSLATE_NOOP(CONTEXT, "strip")), ("bundle", QT_TRANSLATE_NOOP(CONTEXT, "bundle"))]
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate(CONTEXT, text)
 
 
 class AerotriDialog(QDialog):
@@ -43,7 +51,7 @@ class AerotriDialog(QDialog):
     def __init__(self, iface, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.iface = iface
-        self.setWindowTitle("aerotri: analytical aerotriangulation")
+        self.setWindowTitle(tr("aerotri: analytical aerotriangulation"))
         self.setWindowIcon(QIcon(icon_path()))
         self.controller = RunController(iface, self)
         self.controller.progressChanged.connect(self._progress)
@@ -59,10 +67,10 @@ class AerotriDialog(QDialog):
         self.bar = QgsMessageBar(self)
         self.bar.setSizePolicy(QSizePolicy.Minimum, QSizePolicy.Fixed)
 
-        source = QGroupBox("Project")
+        source = QGroupBox(tr("Project"))
         source_box = QVBoxLayout(source)
-        self.mode_open = QRadioButton("Open a project file")
-        self.mode_assemble = QRadioButton("Assemble a new project from a camera, tables and control")
+        self.mode_open = QRadioButton(tr("Open a project file"))
+        self.mode_assemble = QRadioButton(tr("Assemble a new project from a camera, tables and control"))
         modes = QButtonGroup(self)
         modes.addButton(self.mode_open)
         modes.addButton(self.mode_assemble)
@@ -70,11 +78,11 @@ class AerotriDialog(QDialog):
         self.mode_open.toggled.connect(self._mode_changed)
         self.project_file = QgsFileWidget()
         self.project_file.setObjectName("projectFile")
-        self.project_file.setFilter("aerotri project (*.toml);;All files (*.*)")
+        self.project_file.setFilter(tr("aerotri project (*.toml);;All files (*.*)"))
         if SAMPLE_PROJECT.is_file():
             self.project_file.setDefaultRoot(str(SAMPLE_PROJECT.parent))
-        self.import_button = QPushButton("Import…")
-        self.import_button.setToolTip("Make a project from OpenDroneMap, DBAT/PhotoModeler or GCP CSV files")
+        self.import_button = QPushButton(tr("Import…"))
+        self.import_button.setToolTip(tr("Make a project from OpenDroneMap, DBAT/PhotoModeler or GCP CSV files"))
         self.import_button.clicked.connect(self.open_import)
         self.import_form: ImportDialog | None = None
         self.assemble = AssembleWidget()
@@ -87,31 +95,31 @@ class AerotriDialog(QDialog):
         source_box.addWidget(self.assemble, 100)
         source_box.addStretch(1)  # takes the room while the assembly form is hidden
 
-        run_box = QGroupBox("Run")
+        run_box = QGroupBox(tr("Run"))
         run_form = QFormLayout(run_box)
         self.method = QComboBox()
         for key, label in METHOD_CHOICES:
-            self.method.addItem(label, key)
+            self.method.addItem(tr(label), key)
         self.output_dir = QgsFileWidget()
         self.output_dir.setObjectName("outputDir")
         self.output_dir.setStorageMode(QgsFileWidget.GetDirectory)
-        self.output_dir.lineEdit().setPlaceholderText("empty: a new temporary folder")
+        self.output_dir.lineEdit().setPlaceholderText(tr("empty: a new temporary folder"))
         self.progress = QProgressBar()
         self.progress.setRange(0, 100)
         self.status = QLabel("")
         self.status.setWordWrap(True)
         self.status.setTextInteractionFlags(Qt.TextSelectableByMouse)
-        run_form.addRow("Method", self.method)
-        run_form.addRow("Output folder", self.output_dir)
-        run_form.addRow("Progress", self.progress)
+        run_form.addRow(tr("Method"), self.method)
+        run_form.addRow(tr("Output folder"), self.output_dir)
+        run_form.addRow(tr("Progress"), self.progress)
         run_form.addRow("", self.status)
 
-        self.save_button = QPushButton("Save project")
-        self.run_button = QPushButton("Run")
+        self.save_button = QPushButton(tr("Save project"))
+        self.run_button = QPushButton(tr("Run"))
         self.run_button.setDefault(True)
-        self.cancel_button = QPushButton("Cancel run")
-        self.report_button = QPushButton("Open report")
-        self.gpkg_button = QPushButton("Save layers to GeoPackage…")
+        self.cancel_button = QPushButton(tr("Cancel run"))
+        self.report_button = QPushButton(tr("Open report"))
+        self.gpkg_button = QPushButton(tr("Save layers to GeoPackage…"))
         self.buttons = QDialogButtonBox(QDialogButtonBox.Close)
         for button in (self.save_button, self.run_button, self.cancel_button, self.report_button,
                        self.gpkg_button):
@@ -156,12 +164,13 @@ class AerotriDialog(QDialog):
         self._set_running(False)
         if added:
             self.progress.setValue(100)
-            self.status.setText(f"done: layers added to the group {self.controller.last_group.name()!r}"
-                                f"; outputs in {self.controller.last_out_dir}")
+            self.status.setText(tr("done: layers added to the group {group!r}; outputs in {folder}").format(
+                group=self.controller.last_group.name(), folder=self.controller.last_out_dir))
         elif self.controller.last_error:
-            self.status.setText(f"<span style='color:#b00020'>failed: {self.controller.last_error}</span>")
+            self.status.setText("<span style='color:#b00020'>{}</span>".format(
+                tr("failed: {error}").format(error=self.controller.last_error)))
         else:
-            self.status.setText("cancelled")
+            self.status.setText(tr("cancelled"))
 
     def _warn(self, text: str) -> None:
         self.bar.pushMessage("aerotri", text, Qgis.Warning, 8)
@@ -170,11 +179,11 @@ class AerotriDialog(QDialog):
     def _save(self) -> str | None:
         try:
             path = self.assemble.save()
-        except (AssembleError, OSError) as exc:
+        except (AssembleError, AerotriError, OSError) as exc:
             self._warn(str(exc))
             return None
         self.project_file.setFilePath(path)
-        self.bar.pushMessage("aerotri", f"project saved as {path}", Qgis.Success, 5)
+        self.bar.pushMessage("aerotri", tr("project saved as {path}").format(path=path), Qgis.Success, 5)
         return path
 
     def selected_method(self) -> str | None:
@@ -191,11 +200,11 @@ class AerotriDialog(QDialog):
         else:
             path = self.project_file.filePath().strip()
             if not path:
-                self._warn("choose a project file first")
+                self._warn(tr("choose a project file first"))
                 return False
         out_dir = self.output_dir.filePath().strip() or tempfile.mkdtemp(prefix="aerotri_")
         self.progress.setValue(0)
-        self.status.setText("starting…")
+        self.status.setText(tr("starting…"))
         started = self.controller.start(path, self.selected_method(), out_dir)
         self._set_running(started)
         return started
@@ -213,15 +222,15 @@ class AerotriDialog(QDialog):
             return
         self.mode_open.setChecked(True)
         self.project_file.setFilePath(str(result.project_path))
-        self.status.setText(f"imported into {result.out_dir}: press Run")
+        self.status.setText(tr("imported into {folder}: press Run").format(folder=result.out_dir))
 
     def save_layers_to_gpkg(self, path: str | None = None) -> bool:
         """Write every layer of the last result group into one GeoPackage (asked for when
         ``path`` is None); the outcome goes to QGIS's message bar."""
         if path is None:
             start = os.path.join(self.controller.last_out_dir or os.path.expanduser("~"), "aerotri.gpkg")
-            path, _filter = QFileDialog.getSaveFileName(self, "Save layers to GeoPackage", start,
-                                                        "GeoPackage (*.gpkg)")
+            path, _filter = QFileDialog.getSaveFileName(self, tr("Save layers to GeoPackage"), start,
+                                                        tr("GeoPackage (*.gpkg)"))
             if not path:
                 return False
         if not path.lower().endswith(".gpkg"):

@@ -1,8 +1,8 @@
-"""``aerotri:triangulate``: solve a project file (CONTRACT §5)."""
+"""``aerotri:triangulate``: solve a project file (docs/format.md §5)."""
 
 from __future__ import annotations
 
-from .alg_base import AerotriAlgorithm
+from .base import AerotriAlgorithm
 
 
 class TriangulateAlgorithm(AerotriAlgorithm):
@@ -12,11 +12,11 @@ class TriangulateAlgorithm(AerotriAlgorithm):
         return "triangulate"
 
     def displayName(self) -> str:  # noqa: N802 - QGIS API name
-        return "Triangulate a project"
+        return self.tr("Triangulate a project")
 
     def shortHelpString(self) -> str:  # noqa: N802 - QGIS API name
-        return (
-            "Solves an aerotri project file (TOML, see CONTRACT §2) with the strip method or the "
+        return self.tr(
+            "Solves an aerotri project file (TOML, see docs/format.md §2) with the strip method or the "
             "bundle adjustment, as <code>python -m aerotri_core run</code> does.<br><br>"
             "<b>PROJECT</b>: the project file; its tables are read relative to it.<br>"
             "<b>METHOD</b>: 0 = strip, 1 = bundle; not set = the project's own "
@@ -27,7 +27,8 @@ class TriangulateAlgorithm(AerotriAlgorithm):
             "<b>OUTPUT_RESIDUALS</b>: image residuals per photo and point (µm), a table.<br>"
             "<b>OUTPUT_MODELS</b>: the relative orientation of each model, a table.<br>"
             "<b>OUTPUT_REPORT</b>: report.html; <b>OUTPUT_FOLDER</b>: every file the command line writes.<br>"
-            "Coordinates are in the project CRS; a <code>LOCAL</code> project gives layers without CRS."
+            "Coordinates are in the project CRS; a <code>LOCAL</code> project gives layers in the engineering "
+            "CRS \"aerotri LOCAL\" (metres, not georeferenced)."
         )
 
     def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name

@@ -12,7 +12,7 @@ import traceback
 
 from qgis.core import Qgis, QgsCoordinateReferenceSystem, QgsMessageLog
 from qgis.gui import QgsFileWidget, QgsMessageBar, QgsProjectionSelectionWidget
-from qgis.PyQt.QtCore import Qt, pyqtSignal
+from qgis.PyQt.QtCore import QT_TRANSLATE_NOOP, QCoreApplication, Qt, pyqtSignal
 from qgis.PyQt.QtWidgets import (
     QAbstractItemView,
     QCheckBox,
@@ -35,18 +35,22 @@ from qgis.PyQt.QtWidgets import (
     QWidget,
 )
 
-from .aerotri_core import AerotriError
+from ..core import AerotriError, missing_dependency
 from .assemble_widget import crs_text
 from .importing import FORMATS, CameraFields, ImportRequest, ImportResult, run_import
-from .task import missing_dependency
 
 TITLE = "aerotri"
-FORMAT_CHOICES = [("odm", "OpenDroneMap gcp_list.txt [+ geo.txt]"),
-                  ("dbat", "DBAT / PhotoModeler tables (control + image points)"),
-                  ("gcpcsv", "GCP CSV with per-point accuracies (control.csv only)")]
-TEXT_FILTER = "Text tables (*.txt *.csv);;All files (*.*)"
-PP_CHOICES = [(False, "from the image centre, x right, y up (aerotri)"),
-              (True, "from the top-left sensor corner, y down (PhotoModeler, DBAT)")]
+CONTEXT = "ImportDialog"
+FORMAT_CHOICES = [("odm", QT_TRANSLATE_NOOP(CONTEXT, "OpenDroneMap gcp_list.txt [+ geo.txt]")),
+                  ("dbat", QT_TRANSLATE_NOOP(CONTEXT, "DBAT / PhotoModeler tables (control + image points)")),
+                  ("gcpcsv", QT_TRANSLATE_NOOP(CONTEXT, "GCP CSV with per-point accuracies (control.csv only)"))]
+TEXT_FILTER = QT_TRANSLATE_NOOP(CONTEXT, "Text tables (*.txt *.csv);;All files (*.*)")
+PP_CHOICES = [(False, QT_TRANSLATE_NOOP(CONTEXT, "from the image centre, x right, y up (aerotri)")),
+              (True, QT_TRANSLATE_NOOP(CONTEXT, "from the top-left sensor corner, y down (PhotoModeler, DBAT)"))]
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate(CONTEXT, text)
 
 
 class FormError(ValueError):
@@ -65,7 +69,7 @@ def _spin(low: float, high: float, value: float, decimals: int, suffix: str) -> 
 def _file(filter_: str = TEXT_FILTER, mode=QgsFileWidget.GetFile) -> QgsFileWidget:
     widget = QgsFileWidget()
     widget.setStorageMode(mode)
-    widget.setFilter(filter_)
+    widget.setFilter(tr(filter_))
     return widget
 
 
@@ -83,13 +87,13 @@ class ImagePointFiles(QWidget):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.table = QTableWidget(0, 2, self)
-        self.table.setHorizontalHeaderLabels(["Image points file (id, image, x, y; px)", "σ (px)"])
+        self.table.setHorizontalHeaderLabels([tr("Image points file (id, image, x, y; px)"), tr("σ (px)")])
         self.table.horizontalHeader().setSectionResizeMode(0, QHeaderView.Stretch)
         self.table.horizontalHeader().setSectionResizeMode(1, QHeaderView.ResizeToContents)
         self.table.setSelectionBehavior(QAbstractItemView.SelectRows)
         self.table.verticalHeader().setVisible(False)
         self.table.setMinimumHeight(90)
-        add, remove = QPushButton("Add file"), QPushButton("Remove file")
+        add, remove = QPushButton(tr("Add file")), QPushButton(tr("Remove file"))
         add.clicked.connect(lambda: self.add_file())
         remove.clicked.connect(self._remove)
         buttons = QVBoxLayout()
@@ -128,7 +132,7 @@ class ImportDialog(QDialog):
         super().__init__(parent)
         self.iface = iface
         self.last_error: str | None = None
-        self.setWindowTitle("aerotri: import a project from other formats")
+        self.setWindowTitle(tr("aerotri: import a project from other formats"))
         self._build()
         self._format_changed()
         self.resize(720, 640)
@@ -139,7 +143,7 @@ class ImportDialog(QDialog):
         self.bar.setSizePolicy(QSizePolicy.Minimum, QSizePolicy.Fixed)
         self.format = QComboBox()
         for key, label in FORMAT_CHOICES:
-            self.format.addItem(label, key)
+            self.format.addItem(tr(label), key)
         self.format.currentIndexChanged.connect(self._format_changed)
 
         self.pages = QStackedWidget()
@@ -147,27 +151,27 @@ class ImportDialog(QDialog):
         odm_form = QFormLayout(odm)
         self.gcp_list = _file()
         self.geo_txt = _file()
-        self.geo_txt.lineEdit().setPlaceholderText("optional: camera positions → photos.csv")
+        self.geo_txt.lineEdit().setPlaceholderText(tr("optional: camera positions → photos.csv"))
         self.odm_sigma = _spin(0.001, 1000.0, 1.0, 3, "px")
-        odm_form.addRow("gcp_list.txt", self.gcp_list)
-        odm_form.addRow("geo.txt", self.geo_txt)
-        odm_form.addRow("Image point σ", self.odm_sigma)
+        odm_form.addRow(tr("gcp_list.txt"), self.gcp_list)
+        odm_form.addRow(tr("geo.txt"), self.geo_txt)
+        odm_form.addRow(tr("Image point σ"), self.odm_sigma)
         dbat = QWidget()
         dbat_form = QFormLayout(dbat)
         self.dbat_control = _file()
         self.image_point_files = ImagePointFiles()
-        dbat_form.addRow("Control (id, label, X, Y, Z[, sX, sY, sZ])", self.dbat_control)
+        dbat_form.addRow(tr("Control (id, label, X, Y, Z[, sX, sY, sZ])"), self.dbat_control)
         dbat_form.addRow(self.image_point_files)
         gcp = QWidget()
         gcp_form = QFormLayout(gcp)
         self.gcp_csv = _file()
-        self.input_crs = _crs_widget("as given (lon/lat columns: EPSG:4326)")
-        gcp_form.addRow("GCP CSV (header: name, x, y, z, sx, …)", self.gcp_csv)
-        gcp_form.addRow("CRS of the file", self.input_crs)
+        self.input_crs = _crs_widget(tr("as given (lon/lat columns: EPSG:4326)"))
+        gcp_form.addRow(tr("GCP CSV (header: name, x, y, z, sx, …)"), self.gcp_csv)
+        gcp_form.addRow(tr("CRS of the file"), self.input_crs)
         for page in (odm, dbat, gcp):
             self.pages.addWidget(page)
 
-        self.camera = QGroupBox("Camera (the files hold pixels, not the camera)")
+        self.camera = QGroupBox(tr("Camera (the files hold pixels, not the camera)"))
         cam = QFormLayout(self.camera)
         self.focal = _spin(1.0, 2000.0, 152.0, 4, "mm")
         self.pixel_size = _spin(0.0001, 1.0, 0.006, 6, "mm")
@@ -178,42 +182,42 @@ class ImportDialog(QDialog):
             box.setSuffix(" px")
         size = QHBoxLayout()
         size.addWidget(self.width_px)
-        size.addWidget(QLabel("×"))
+        size.addWidget(QLabel(tr("×")))
         size.addWidget(self.height_px)
         self.pp_origin = QComboBox()
         for key, label in PP_CHOICES:
-            self.pp_origin.addItem(label, key)
+            self.pp_origin.addItem(tr(label), key)
         self.ppx, self.ppy = _spin(-1000.0, 1000.0, 0.0, 4, "mm"), _spin(-1000.0, 1000.0, 0.0, 4, "mm")
         pp = QHBoxLayout()
-        pp.addWidget(QLabel("x"))
+        pp.addWidget(QLabel(tr("x")))
         pp.addWidget(self.ppx)
-        pp.addWidget(QLabel("y"))
+        pp.addWidget(QLabel(tr("y")))
         pp.addWidget(self.ppy)
-        cam.addRow("Focal length", self.focal)
-        cam.addRow("Pixel size", self.pixel_size)
-        cam.addRow("Image size (W × H)", size)
-        cam.addRow("Principal point", self.pp_origin)
+        cam.addRow(tr("Focal length"), self.focal)
+        cam.addRow(tr("Pixel size"), self.pixel_size)
+        cam.addRow(tr("Image size (W × H)"), size)
+        cam.addRow(tr("Principal point"), self.pp_origin)
         cam.addRow("", pp)
 
         common = QFormLayout()
         self.check = QLineEdit()
-        self.check.setPlaceholderText("control point ids held out as check points, e.g. 351,410")
-        self.crs = _crs_widget("the format's default (odm: the file's CRS or its UTM zone; dbat: LOCAL)")
-        self.local = QCheckBox("LOCAL: an engineering system (coordinates copied, no CRS)")
+        self.check.setPlaceholderText(tr("control point ids held out as check points, e.g. 351,410"))
+        self.crs = _crs_widget(tr("the format's default (odm: the file's CRS or its UTM zone; dbat: LOCAL)"))
+        self.local = QCheckBox(tr("LOCAL: an engineering system (coordinates copied, no CRS)"))
         self.local.toggled.connect(lambda on: self.crs.setEnabled(not on))
         self.out_dir = _file(mode=QgsFileWidget.GetDirectory)
         self.out_dir.setObjectName("importOutDir")
-        self.force = QCheckBox("Replace an existing project.toml / control.csv there (--force)")
-        common.addRow("Check points", self.check)
-        common.addRow("Project CRS", self.crs)
+        self.force = QCheckBox(tr("Replace an existing project.toml / control.csv there (--force)"))
+        common.addRow(tr("Check points"), self.check)
+        common.addRow(tr("Project CRS"), self.crs)
         common.addRow("", self.local)
-        common.addRow("Output folder", self.out_dir)
+        common.addRow(tr("Output folder"), self.out_dir)
         common.addRow("", self.force)
 
         self.status = QLabel("")
         self.status.setWordWrap(True)
         self.status.setTextInteractionFlags(Qt.TextSelectableByMouse)
-        self.import_button = QPushButton("Import")
+        self.import_button = QPushButton(tr("Import"))
         self.import_button.setDefault(True)
         self.buttons = QDialogButtonBox(QDialogButtonBox.Close)
         self.buttons.addButton(self.import_button, QDialogButtonBox.ActionRole)
@@ -223,7 +227,7 @@ class ImportDialog(QDialog):
         layout = QVBoxLayout(self)
         layout.addWidget(self.bar)
         top = QFormLayout()
-        top.addRow("Format", self.format)
+        top.addRow(tr("Format"), self.format)
         layout.addLayout(top)
         layout.addWidget(self.pages)
         layout.addWidget(self.camera)
@@ -253,14 +257,15 @@ class ImportDialog(QDialog):
         :raises FormError: a file or the output folder is not chosen.
         """
         fmt = self.current_format()
-        source = {"odm": (self.gcp_list, "the gcp_list.txt"), "dbat": (self.dbat_control, "the control table"),
-                  "gcpcsv": (self.gcp_csv, "the GCP CSV")}[fmt]
+        source = {"odm": (self.gcp_list, tr("choose the gcp_list.txt file")),
+                  "dbat": (self.dbat_control, tr("choose the control table file")),
+                  "gcpcsv": (self.gcp_csv, tr("choose the GCP CSV file"))}[fmt]
         input_path = source[0].filePath().strip()
         if not input_path:
-            raise FormError(f"choose {source[1]} file")
+            raise FormError(source[1])
         out_dir = self.out_dir.filePath().strip()
         if not out_dir:
-            raise FormError("choose the output folder")
+            raise FormError(tr("choose the output folder"))
         request = ImportRequest(fmt, input_path, out_dir, check=self.check.text().strip(), force=self.force.isChecked(),
                                 crs="LOCAL" if self.local.isChecked() else self._crs(self.crs))
         if fmt == "gcpcsv":
@@ -275,9 +280,9 @@ class ImportDialog(QDialog):
         else:
             request.image_points = self.image_point_files.files()
             if not request.image_points:
-                raise FormError("add at least one image points file (Add file)")
+                raise FormError(tr("add at least one image points file (Add file)"))
             if any(not path for path, _sigma in request.image_points):
-                raise FormError("choose a file in every row of the image points table (or remove the row)")
+                raise FormError(tr("choose a file in every row of the image points table (or remove the row)"))
         return request
 
     # --- importing --------------------------------------------------------------------
@@ -287,7 +292,8 @@ class ImportDialog(QDialog):
             QgsMessageLog.logMessage(details, TITLE, Qgis.Critical)
         if self.iface is not None:
             self.iface.messageBar().pushMessage(TITLE, text, Qgis.Critical, 0)
-        self.status.setText(f"<span style='color:#b00020'>import failed: {text}</span>")
+        self.status.setText("<span style='color:#b00020'>{}</span>".format(
+            tr("import failed: {error}").format(error=text)))
 
     def do_import(self) -> ImportResult | None:
         """Import as the form says; the result, or None (the reason in a message bar)."""
@@ -306,7 +312,8 @@ class ImportDialog(QDialog):
             self._critical(missing_dependency(exc))
             return None
         except Exception as exc:  # noqa: BLE001 - never let an exception escape into Qt
-            self._critical(f"unexpected error in aerotri: {type(exc).__name__}: {exc}", traceback.format_exc())
+            self._critical(tr("unexpected error in aerotri: {error}").format(error=f"{type(exc).__name__}: {exc}"),
+                           traceback.format_exc())
             return None
         try:
             self._succeeded(result)
@@ -316,11 +323,13 @@ class ImportDialog(QDialog):
 
     def _succeeded(self, result: ImportResult) -> None:
         for note in result.notes:
-            QgsMessageLog.logMessage(f"import {result.format}: {note}", TITLE, Qgis.Info)
+            QgsMessageLog.logMessage(tr("import {format}: {note}").format(format=result.format, note=note),
+                                     TITLE, Qgis.Info)
         names = ", ".join(p.name for p in result.written)
-        text = f"{FORMATS[result.format]} import: wrote {names} to {result.out_dir}"
+        text = tr("{format} import: wrote {names} to {folder}").format(
+            format=FORMATS[result.format], names=names, folder=result.out_dir)
         if result.project_path is not None:
-            text += f"; {result.project_path.name} is the project file, ready to Run"
+            text += tr("; {name} is the project file, ready to Run").format(name=result.project_path.name)
         if self.iface is not None:
             self.iface.messageBar().pushMessage(TITLE, text, Qgis.Success, 10)
         self.status.setText(text)

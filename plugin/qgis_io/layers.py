@@ -1,7 +1,9 @@
 """A :class:`Solution`'s tables as QGIS fields, features and memory layers.
 
-No photogrammetry here: the tables are copied as they are (CONTRACT §4), NaN becomes
-NULL, ids stay strings, and E, N, H become a PointZ geometry in the project CRS.
+No photogrammetry here: the tables are copied as they are (docs/format.md §4), NaN becomes
+NULL, ids stay strings, and E, N, H become a PointZ geometry in the project CRS. Each result
+layer carries its table name in the custom property :data:`TABLE_PROPERTY` (layer names are
+translated; the table names are not).
 """
 
 from __future__ import annotations
@@ -24,21 +26,30 @@ from qgis.core import (
     QgsVectorLayer,
     QgsWkbTypes,
 )
-from qgis.PyQt.QtCore import QVariant
+from qgis.PyQt.QtCore import QT_TRANSLATE_NOOP, QCoreApplication, QVariant
 
-from .aerotri_core.solution import COLUMNS
-from .paths import style_path
+from ..core import COLUMNS
+from .styles import apply_style
+
+CONTEXT = "aerotri_layers"
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate(CONTEXT, text)
+
 
 # Columns that are ids or labels: always text, so "0012" stays "0012".
 STRING_COLUMNS = frozenset({"point", "photo", "type", "left", "right", "strip", "camera", "mark"})
 
-#: table name -> (layer name, has a PointZ geometry from E, N, H, style name or None)
+#: table name -> (layer name, untranslated; has a PointZ geometry from E, N, H; style name or None)
 TABLES = {
-    "points": ("ground points", True, "points"),
-    "photos": ("camera stations", True, "photos"),
-    "models": ("relative orientation (models)", False, None),
-    "image_residuals": ("image residuals", False, None),
+    "points": (QT_TRANSLATE_NOOP(CONTEXT, "ground points"), True, "points"),
+    "photos": (QT_TRANSLATE_NOOP(CONTEXT, "camera stations"), True, "photos"),
+    "models": (QT_TRANSLATE_NOOP(CONTEXT, "relative orientation (models)"), False, None),
+    "image_residuals": (QT_TRANSLATE_NOOP(CONTEXT, "image residuals"), False, None),
 }
+#: the custom layer property holding the table name ("points", …, "footprints")
+TABLE_PROPERTY = "aerotri/table"
 
 #: What ``crs = "LOCAL"`` becomes: a 2D engineering CRS in metres (heights are the geometry's Z).
 #: Valid in QGIS and kept by GeoPackage, unlike an empty CRS (which GDAL writes as an
@@ -48,10 +59,11 @@ LOCAL_CRS_WKT = (
     'AXIS["easting (E)",east,ORDER[1],LENGTHUNIT["metre",1]],'
     'AXIS["northing (N)",north,ORDER[2],LENGTHUNIT["metre",1]]]'
 )
-LOCAL_ABSTRACT = (
+LOCAL_ABSTRACT = QT_TRANSLATE_NOOP(
+    CONTEXT,
     'The project CRS is "LOCAL": E, N, H are Cartesian metres of an engineering (local) system, '
     'not georeferenced. The layer has the engineering CRS "aerotri LOCAL" for that reason: it '
-    "cannot be reprojected or overlaid on georeferenced data."
+    "cannot be reprojected or overlaid on georeferenced data.",
 )
 
 
@@ -183,21 +195,23 @@ def memory_layer(
     fields = table_fields(rows, columns)
     provider = layer.dataProvider()
     if not provider.addAttributes(fields.toList()):
-        raise RuntimeError(f"could not create the fields of layer {name!r}")
+        raise RuntimeError(tr("could not create the fields of layer {name!r}").format(name=name))
     layer.updateFields()
     ok, _ = provider.addFeatures(list(features(rows, layer.fields(), with_geometry)))
     if not ok:
-        raise RuntimeError(f"could not add the features of layer {name!r}")
+        raise RuntimeError(tr("could not add the features of layer {name!r}").format(name=name))
     layer.updateExtents()
     return layer
 
 
 def _abstract(solution, table: str) -> str:
-    text = f"aerotri {solution.method} solution of project {solution.name!r}: {table} (CONTRACT §4)."
+    text = tr("aerotri {method} solution of project {name!r}: {table} (docs/format.md §4).").format(
+        method=solution.method, name=solution.name, table=table)
     if is_local(solution.crs):
-        text += " " + LOCAL_ABSTRACT
+        text += " " + tr(LOCAL_ABSTRACT)
     elif not solution_crs(solution.crs, solution.crs_wkt).isValid():
-        text += f" QGIS could not read the project CRS {solution.crs!r}; the layer has no CRS."
+        text += " " + tr("QGIS could not read the project CRS {crs!r}; the layer has no CRS.").format(
+            crs=solution.crs)
     return text
 
 
@@ -210,7 +224,8 @@ def solution_layers(solution) -> SolutionLayers:
     made = {}
     for table, (name, with_geometry, style) in TABLES.items():
         rows = solution.table(table)
-        layer = memory_layer(rows, columns_of(rows, table), name, with_geometry, crs)
+        layer = memory_layer(rows, columns_of(rows, table), tr(name), with_geometry, crs)
+        layer.setCustomProperty(TABLE_PROPERTY, table)
         layer.setAbstract(_abstract(solution, table))
         metadata = layer.metadata()
         metadata.setAbstract(layer.abstract())
@@ -222,14 +237,15 @@ def solution_layers(solution) -> SolutionLayers:
     return SolutionLayers(**made)
 
 
-FOOTPRINT_NAME = "photo footprints"
+FOOTPRINT_NAME = QT_TRANSLATE_NOOP(CONTEXT, "photo footprints")
 
 
 def footprint_layer(solution, crs: QgsCoordinateReferenceSystem) -> QgsVectorLayer | None:
     """PolygonZ of each photo's ground footprint (computed by the core), outlined, not filled."""
     if not getattr(solution, "footprints", None):
         return None
-    layer = QgsVectorLayer("PolygonZ?field=photo:string(64)&field=strip:string(64)", FOOTPRINT_NAME, "memory")
+    layer = QgsVectorLayer("PolygonZ?field=photo:string(64)&field=strip:string(64)", tr(FOOTPRINT_NAME), "memory")
+    layer.setCustomProperty(TABLE_PROPERTY, "footprints")
     layer.setCrs(crs)
     feats = []
     for fp in solution.footprints:
@@ -240,21 +256,13 @@ def footprint_layer(solution, crs: QgsCoordinateReferenceSystem) -> QgsVectorLay
         feats.append(feat)
     ok, _ = layer.dataProvider().addFeatures(feats)
     if not ok:
-        raise RuntimeError(f"could not add the features of layer {FOOTPRINT_NAME!r}")
+        raise RuntimeError(tr("could not add the features of layer {name!r}").format(name=layer.name()))
     layer.updateExtents()
-    layer.setAbstract(_abstract(solution, "photo footprints (the format's corners on the mean ground height)"))
+    layer.setAbstract(_abstract(solution, tr("photo footprints (the format's corners on the mean ground height)")))
     symbol = QgsFillSymbol.createSimple({"color": "0,0,0,0", "outline_color": "31,120,180,200",
                                          "outline_width": "0.3"})
     layer.renderer().setSymbol(symbol)
     return layer
-
-
-def apply_style(layer: QgsVectorLayer, style: str) -> bool:
-    """Load ``resources/styles/<style>.qml`` into ``layer``; False (layer unchanged) on failure."""
-    _message, ok = layer.loadNamedStyle(style_path(style))
-    if ok:
-        layer.triggerRepaint()
-    return bool(ok)
 
 
 def add_to_project(layers: SolutionLayers, group_name: str, project: QgsProject) -> QgsLayerTreeGroup:

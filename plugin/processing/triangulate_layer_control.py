@@ -13,10 +13,10 @@ from qgis.core import (
     QgsProcessingParameterString,
 )
 
-from . import project_file
-from .alg_base import AerotriAlgorithm
-from .control_layer import ControlFields, ControlLayerError, control_rows, write_control_csv
-from .layers import is_local, solution_crs
+from ..core import AerotriError, load_document, with_absolute_paths, write_project_toml
+from ..qgis_io.control_layer import ControlFields, ControlLayerError, control_rows, write_control_csv
+from ..qgis_io.layers import is_local, solution_crs
+from .base import AerotriAlgorithm
 
 
 class TriangulateLayerControlAlgorithm(AerotriAlgorithm):
@@ -34,10 +34,10 @@ class TriangulateLayerControlAlgorithm(AerotriAlgorithm):
         return "triangulate_layer_control"
 
     def displayName(self) -> str:  # noqa: N802 - QGIS API name
-        return "Triangulate a project with control from a layer"
+        return self.tr("Triangulate a project with control from a layer")
 
     def shortHelpString(self) -> str:  # noqa: N802 - QGIS API name
-        return (
+        return self.tr(
             "Solves an aerotri project file, replacing its <code>[control] file</code> with the "
             "points of a vector layer. The project file is not changed: a copy with the layer "
             "written as control.csv is solved in a temporary folder.<br><br>"
@@ -53,17 +53,17 @@ class TriangulateLayerControlAlgorithm(AerotriAlgorithm):
     def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name
         self.add_project_parameter()
         self.addParameter(QgsProcessingParameterFeatureSource(
-            self.CONTROL, "Control points", [QgsProcessing.TypeVectorPoint]))
+            self.CONTROL, self.tr("Control points"), [QgsProcessing.TypeVectorPoint]))
         self.addParameter(QgsProcessingParameterField(
-            self.FIELD_POINT, "Point id field", parentLayerParameterName=self.CONTROL))
-        for name, label in ((self.FIELD_E, "Easting field (not set: geometry X)"),
-                            (self.FIELD_N, "Northing field (not set: geometry Y)"),
-                            (self.FIELD_H, "Height field (not set: geometry Z)"),
-                            (self.FIELD_TYPE, "Type field: XYZ, XY, Z, CHECK (not set: the default type)")):
+            self.FIELD_POINT, self.tr("Point id field"), parentLayerParameterName=self.CONTROL))
+        for name, label in ((self.FIELD_E, self.tr("Easting field (not set: geometry X)")),
+                            (self.FIELD_N, self.tr("Northing field (not set: geometry Y)")),
+                            (self.FIELD_H, self.tr("Height field (not set: geometry Z)")),
+                            (self.FIELD_TYPE, self.tr("Type field: XYZ, XY, Z, CHECK (not set: the default type)"))):
             self.addParameter(QgsProcessingParameterField(
                 name, label, parentLayerParameterName=self.CONTROL, optional=True))
         self.addParameter(QgsProcessingParameterString(
-            self.DEFAULT_TYPE, "Default type", defaultValue="XYZ", optional=True))
+            self.DEFAULT_TYPE, self.tr("Default type"), defaultValue="XYZ", optional=True))
         self.add_method_parameter()
         self.add_output_parameters()
 
@@ -73,13 +73,14 @@ class TriangulateLayerControlAlgorithm(AerotriAlgorithm):
         if source is None:
             raise QgsProcessingException(self.invalidSourceError(parameters, self.CONTROL))
         try:
-            data = project_file.load(project)
-        except project_file.ProjectFileError as exc:
+            data = load_document(project)
+        except AerotriError as exc:
             raise QgsProcessingException(str(exc)) from exc
         crs_text = str(data.get("project", {}).get("crs", ""))
         target = None if is_local(crs_text) else solution_crs(crs_text)
         if target is not None and not target.isValid():
-            raise QgsProcessingException(f"{project}: QGIS cannot read the project CRS {crs_text!r}")
+            raise QgsProcessingException(self.tr("{project}: QGIS cannot read the project CRS {crs!r}").format(
+                project=project, crs=crs_text))
         fields = ControlFields(
             point=self.parameterAsString(parameters, self.FIELD_POINT, context),
             east=self.parameterAsString(parameters, self.FIELD_E, context),
@@ -89,17 +90,20 @@ class TriangulateLayerControlAlgorithm(AerotriAlgorithm):
             default_type=(self.parameterAsString(parameters, self.DEFAULT_TYPE, context) or "XYZ").upper(),
         )
         layer_name = parameters.get(self.CONTROL) if isinstance(parameters.get(self.CONTROL), str) \
-            else "control layer"
+            else self.tr("control layer")
         try:
             rows = control_rows(source.getFeatures(), fields, source.sourceCrs(), target,
                                 context.transformContext(), layer_name=str(layer_name))
         except ControlLayerError as exc:
             raise QgsProcessingException(str(exc)) from exc
-        feedback.pushInfo(f"{len(rows)} control points from the layer")
+        feedback.pushInfo(self.tr("{count} control points from the layer").format(count=len(rows)))
         work = tempfile.mkdtemp(prefix="aerotri_control_")
         control_csv = write_control_csv(rows, os.path.join(work, "control.csv"))
-        data = project_file.with_absolute_paths(data, os.path.dirname(os.path.abspath(project)))
+        data = with_absolute_paths(data, os.path.dirname(os.path.abspath(project)))
         data.setdefault("control", {})["file"] = control_csv
-        derived = project_file.write(data, os.path.join(work, os.path.basename(project)))
+        try:
+            derived = write_project_toml(data, os.path.join(work, os.path.basename(project)))
+        except AerotriError as exc:
+            raise QgsProcessingException(str(exc)) from exc
         solution = self.solve(str(derived), self.method(parameters), feedback)
         return self.write_results(solution, parameters, context, feedback)

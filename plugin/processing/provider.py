@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 from qgis.core import QgsProcessingProvider
+from qgis.PyQt.QtCore import QCoreApplication
 from qgis.PyQt.QtGui import QIcon
 
-from .alg_layer_control import TriangulateLayerControlAlgorithm
-from .alg_triangulate import TriangulateAlgorithm
-from .paths import icon_path
+from ..paths import icon_path
+from .triangulate import TriangulateAlgorithm
+from .triangulate_layer_control import TriangulateLayerControlAlgorithm
 
 
 class AerotriProvider(QgsProcessingProvider):
-    """Provider id ``aerotri`` (CONTRACT §5)."""
+    """Provider id ``aerotri`` (docs/format.md §5)."""
+
+    def tr(self, string: str) -> str:
+        return QCoreApplication.translate("AerotriProvider", string)
 
     def id(self) -> str:
         return "aerotri"
@@ -20,7 +24,7 @@ class AerotriProvider(QgsProcessingProvider):
         return "aerotri"
 
     def longName(self) -> str:  # noqa: N802 - QGIS API name
-        return "aerotri: analytical aerotriangulation"
+        return self.tr("aerotri: analytical aerotriangulation")
 
     def icon(self) -> QIcon:
         return QIcon(icon_path())

@@ -1,4 +1,10 @@
-"""What the aerotri Processing algorithms share: parameters, running the core, sinks."""
+"""What the aerotri Processing algorithms share: parameters, running the core, sinks.
+
+Like QGIS's own ``QgisAlgorithm``: :meth:`AerotriAlgorithm.tr` translates in the context of
+the algorithm's class and :meth:`AerotriAlgorithm.createInstance` makes a new one of the same
+class. Algorithm ids and parameter names are public interface (docs/format.md §5): they are
+never translated; display names, descriptions and help texts are.
+"""
 
 from __future__ import annotations
 
@@ -13,48 +19,23 @@ from qgis.core import (
     QgsProcessing,
     QgsProcessingAlgorithm,
     QgsProcessingException,
-    QgsProcessingLayerPostProcessorInterface,
     QgsProcessingOutputNumber,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFeatureSink,
     QgsProcessingParameterFile,
     QgsProcessingParameterFileDestination,
     QgsProcessingParameterFolderDestination,
-    QgsVectorLayer,
     QgsWkbTypes,
 )
+from qgis.PyQt.QtCore import QCoreApplication
 from qgis.PyQt.QtGui import QIcon
 
-from .aerotri_core import AerotriError, run, write_outputs
-from .layers import columns_of, features, solution_crs, table_fields
-from .paths import icon_path, style_path
-from .task import missing_dependency
+from ..core import AerotriError, missing_dependency, run, write_outputs
+from ..paths import icon_path
+from ..qgis_io.layers import columns_of, features, solution_crs, table_fields
+from ..qgis_io.styles import StylePostProcessor
 
-METHODS = ["strip", "bundle"]
-
-
-class StylePostProcessor(QgsProcessingLayerPostProcessorInterface):
-    """Applies a ``resources/styles`` .qml to an output layer once QGIS has loaded it."""
-
-    _alive: list = []  # Processing keeps only a raw pointer: keep the Python objects alive
-
-    def __init__(self, style: str) -> None:
-        super().__init__()
-        self.style = style
-
-    def postProcessLayer(self, layer, context, feedback) -> None:  # noqa: N802 - QGIS API name
-        if isinstance(layer, QgsVectorLayer):
-            _message, ok = layer.loadNamedStyle(style_path(self.style))
-            if not ok:
-                feedback.pushInfo(f"aerotri: could not apply the {self.style} style")
-            layer.triggerRepaint()
-
-    @classmethod
-    def create(cls, style: str) -> StylePostProcessor:
-        inst = cls(style)
-        cls._alive.append(inst)
-        del cls._alive[:-32]
-        return inst
+METHODS = ["strip", "bundle"]  # the METHOD enum's options: values of [project] method, not translated
 
 
 class AerotriAlgorithm(QgsProcessingAlgorithm):
@@ -77,11 +58,15 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
         OUTPUT_MODELS: ("models", False, None),
     }
 
+    def tr(self, string: str, context: str = "") -> str:
+        """``QCoreApplication.translate`` in the context of this algorithm's class (as QgisAlgorithm)."""
+        return QCoreApplication.translate(context or self.__class__.__name__, string)
+
     def createInstance(self):  # noqa: N802 - QGIS API name
         return type(self)()
 
     def group(self) -> str:
-        return "Aerotriangulation"
+        return self.tr("Aerotriangulation", "AerotriAlgorithm")
 
     def groupId(self) -> str:  # noqa: N802 - QGIS API name
         return "aerotriangulation"
@@ -92,37 +77,41 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
     # --- parameters -------------------------------------------------------------------
     def add_project_parameter(self) -> None:
         self.addParameter(QgsProcessingParameterFile(
-            self.PROJECT, "Project file (TOML)", behavior=QgsProcessingParameterFile.File,
-            fileFilter="aerotri project (*.toml);;All files (*.*)",
+            self.PROJECT, self.tr("Project file (TOML)", "AerotriAlgorithm"), behavior=QgsProcessingParameterFile.File,
+            fileFilter=self.tr("aerotri project (*.toml);;All files (*.*)", "AerotriAlgorithm"),
         ))
 
     def add_method_parameter(self) -> None:
         self.addParameter(QgsProcessingParameterEnum(
-            self.METHOD, "Method (not set: the project's [project] method)", options=METHODS,
+            self.METHOD, self.tr("Method (not set: the project's [project] method)", "AerotriAlgorithm"),
+            options=METHODS,
             allowMultiple=False, defaultValue=None, optional=True,
         ))
 
     def add_output_parameters(self) -> None:
+        tr = self.tr
+        base = "AerotriAlgorithm"
         self.addParameter(QgsProcessingParameterFeatureSink(
-            self.OUTPUT_POINTS, "Ground points", QgsProcessing.TypeVectorPoint))
+            self.OUTPUT_POINTS, tr("Ground points", base), QgsProcessing.TypeVectorPoint))
         self.addParameter(QgsProcessingParameterFeatureSink(
-            self.OUTPUT_PHOTOS, "Camera stations", QgsProcessing.TypeVectorPoint, optional=True,
+            self.OUTPUT_PHOTOS, tr("Camera stations", base), QgsProcessing.TypeVectorPoint, optional=True,
             createByDefault=True))
         self.addParameter(QgsProcessingParameterFeatureSink(
-            self.OUTPUT_RESIDUALS, "Image residuals", QgsProcessing.TypeVector, optional=True,
+            self.OUTPUT_RESIDUALS, tr("Image residuals", base), QgsProcessing.TypeVector, optional=True,
             createByDefault=True))
         self.addParameter(QgsProcessingParameterFeatureSink(
-            self.OUTPUT_MODELS, "Relative orientation (models)", QgsProcessing.TypeVector, optional=True,
+            self.OUTPUT_MODELS, tr("Relative orientation (models)", base), QgsProcessing.TypeVector, optional=True,
             createByDefault=False))
         self.addParameter(QgsProcessingParameterFileDestination(
-            self.OUTPUT_REPORT, "Report", fileFilter="HTML files (*.html)", optional=True,
+            self.OUTPUT_REPORT, tr("Report", base), fileFilter=tr("HTML files (*.html)", base), optional=True,
             createByDefault=False))
         self.addParameter(QgsProcessingParameterFolderDestination(
-            self.OUTPUT_FOLDER, "Folder for all outputs of the command line (CSV, JSON, GeoJSON, HTML)",
+            self.OUTPUT_FOLDER, tr("Folder for all outputs of the command line (CSV, JSON, GeoJSON, HTML)", base),
             optional=True, createByDefault=False))
-        self.addOutput(QgsProcessingOutputNumber("SIGMA0", "sigma0 (a posteriori, unitless)"))
+        self.addOutput(QgsProcessingOutputNumber("SIGMA0", tr("sigma0 (a posteriori, unitless)", base)))
         for axis in "ENH":
-            self.addOutput(QgsProcessingOutputNumber(f"CHECK_RMSE_{axis}", f"check point RMSE {axis} (m)"))
+            self.addOutput(QgsProcessingOutputNumber(
+                f"CHECK_RMSE_{axis}", tr("check point RMSE {axis} (m)", base).format(axis=axis)))
 
     # --- running ----------------------------------------------------------------------
     def method(self, parameters: dict) -> str | None:
@@ -135,8 +124,9 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
         try:
             return METHODS[int(value)]
         except (TypeError, ValueError, IndexError):
-            raise QgsProcessingException(
-                f"METHOD must be 0 (strip) or 1 (bundle), got {value!r}") from None
+            raise QgsProcessingException(self.tr(
+                "METHOD must be 0 (strip) or 1 (bundle), got {value!r}", "AerotriAlgorithm").format(value=value)) \
+                from None
 
     def solve(self, project_path: str, method: str | None, feedback):
         """Run the core with Processing's progress and cancellation; core errors become
@@ -178,7 +168,7 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
         results.update(self._write_files(solution, parameters, context, feedback))
         results.update(self._numbers(solution.report))
         for warning in solution.warnings:
-            feedback.pushInfo(f"warning: {warning}")
+            feedback.pushInfo(self.tr("warning: {warning}", "AerotriAlgorithm").format(warning=warning))
         return results
 
     def _write_files(self, solution, parameters: dict, context, feedback) -> dict[str, Any]:
@@ -190,7 +180,8 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
         try:
             write_outputs(solution, out)
         except (AerotriError, OSError) as exc:
-            raise QgsProcessingException(f"could not write the outputs to {out}: {exc}") from exc
+            raise QgsProcessingException(self.tr("could not write the outputs to {folder}: {error}",
+                                                 "AerotriAlgorithm").format(folder=out, error=exc)) from exc
         results: dict[str, Any] = {}
         if folder:
             results[self.OUTPUT_FOLDER] = folder
@@ -201,7 +192,8 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
                 shutil.copyfile(html, report)
                 results[self.OUTPUT_REPORT] = report
             else:
-                feedback.reportError("aerotri: this version of the core writes no report.html", False)
+                feedback.reportError(self.tr("aerotri: this version of the core writes no report.html",
+                                             "AerotriAlgorithm"), False)
         return results
 
     @staticmethod

@@ -7,15 +7,19 @@ import os
 
 from qgis.core import Qgis, QgsApplication, QgsMessageLog, QgsProject
 from qgis.gui import QgsMessageBar
-from qgis.PyQt.QtCore import QObject, QUrl, pyqtSignal
+from qgis.PyQt.QtCore import QCoreApplication, QObject, QUrl, pyqtSignal
 from qgis.PyQt.QtGui import QDesktopServices
 from qgis.PyQt.QtWidgets import QPushButton
 
-from .layers import add_to_project, solution_layers
+from ..qgis_io.layers import add_to_project, solution_layers
 from .task import TriangulationTask
 
 TITLE = "aerotri"
 MAX_BAR_WARNINGS = 3
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate("RunController", text)
 
 
 def open_report(path: str | None) -> bool:
@@ -29,7 +33,7 @@ def push_message(bar, text: str, level: int, duration: int = 0, report: str | No
     """Show ``text`` in ``bar``; with an "Open report" button when ``report`` exists."""
     if report and isinstance(bar, QgsMessageBar):
         widget = bar.createMessage(TITLE, text)
-        button = QPushButton("Open report", widget)
+        button = QPushButton(tr("Open report"), widget)
         button.clicked.connect(lambda: open_report(report))
         widget.layout().addWidget(button)
         bar.pushWidget(widget, level, duration)
@@ -38,13 +42,11 @@ def push_message(bar, text: str, level: int, duration: int = 0, report: str | No
 
 
 def _summary(solution) -> str:
-    text = (
-        f"{solution.name}: {solution.method} solution, {len(solution.points)} points, "
-        f"{len(solution.photos)} photos"
-    )
+    text = tr("{name}: {method} solution, {points} points, {photos} photos").format(
+        name=solution.name, method=solution.method, points=len(solution.points), photos=len(solution.photos))
     sigma0 = solution.report.get("sigma0") if isinstance(solution.report, dict) else None
     if isinstance(sigma0, (int, float)) and not math.isnan(sigma0):
-        text += f", sigma0 = {sigma0:.3g}"
+        text += tr(", sigma0 = {sigma0}").format(sigma0=f"{sigma0:.3g}")
     return text + "."
 
 
@@ -115,8 +117,9 @@ class RunController(QObject):
         shown = "; ".join(str(w) for w in warnings[:MAX_BAR_WARNINGS])
         more = len(warnings) - MAX_BAR_WARNINGS
         if more > 0:
-            shown += f"; and {more} more (see the log panel, aerotri tab, and the report)"
-        push_message(bar, f"{len(warnings)} warning(s): {shown}", Qgis.Warning, 0)
+            shown += tr("; and {more} more (see the log panel, aerotri tab, and the report)").format(more=more)
+        push_message(bar, tr("{count} warning(s): {warnings}").format(count=len(warnings), warnings=shown),
+                     Qgis.Warning, 0)
 
     def _finished(self, task: TriangulationTask) -> None:
         self.task = None
@@ -127,7 +130,7 @@ class RunController(QObject):
                 layers = solution_layers(task.solution)
                 group = add_to_project(layers, task.solution.name, QgsProject.instance())
             except Exception as exc:  # noqa: BLE001 - report, add nothing, keep QGIS alive
-                self.last_error = f"could not make the result layers: {exc}"
+                self.last_error = tr("could not make the result layers: {error}").format(error=exc)
             else:
                 added = True
                 self.last_layers, self.last_group, self.last_out_dir = layers, group, task.out_dir
@@ -136,9 +139,9 @@ class RunController(QObject):
                     self._warnings(bar, task.solution.warnings)
         elif task.cancelled:
             if bar is not None:
-                push_message(bar, "run cancelled; nothing was added.", Qgis.Info, 5)
+                push_message(bar, tr("run cancelled; nothing was added."), Qgis.Info, 5)
         else:
-            self.last_error = task.error or "the run failed without a message"
+            self.last_error = task.error or tr("the run failed without a message")
         if self.last_error:
             if task.details:
                 QgsMessageLog.logMessage(task.details, TITLE, Qgis.Critical)

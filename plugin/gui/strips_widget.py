@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+from qgis.PyQt.QtCore import QT_TRANSLATE_NOOP, QCoreApplication
 from qgis.PyQt.QtWidgets import (
     QAbstractItemView,
     QHBoxLayout,
@@ -18,6 +19,12 @@ from qgis.PyQt.QtWidgets import (
     QWidget,
 )
 
+CONTEXT = "StripsWidget"
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate(CONTEXT, text)
+
 
 class StripsError(ValueError):
     """The strips as entered cannot be written; the message names the strip."""
@@ -27,14 +34,16 @@ def _float(text: str, what: str) -> float:
     try:
         return float(text.strip())
     except ValueError:
-        raise StripsError(f"{what} must be a number in metres, got {text.strip()!r}") from None
+        raise StripsError(tr("{what} must be a number in metres, got {text!r}").format(
+            what=what, text=text.strip())) from None
 
 
 class StripsWidget(QWidget):
     """A table of strips (name, flying height, ground height) and, for the selected strip,
     an editable list of its photos in flight order (drag to reorder)."""
 
-    HEADERS = ["Name", "Flying height (m)", "Ground height (m)"]
+    HEADERS = [QT_TRANSLATE_NOOP(CONTEXT, "Name"), QT_TRANSLATE_NOOP(CONTEXT, "Flying height (m)"),
+               QT_TRANSLATE_NOOP(CONTEXT, "Ground height (m)")]
 
     def __init__(self, photos_source: Callable[[], list[str]] | None = None,
                  parent: QWidget | None = None) -> None:
@@ -44,7 +53,7 @@ class StripsWidget(QWidget):
         self._current = -1
 
         self.table = QTableWidget(0, len(self.HEADERS), self)
-        self.table.setHorizontalHeaderLabels(self.HEADERS)
+        self.table.setHorizontalHeaderLabels([tr(h) for h in self.HEADERS])
         self.table.horizontalHeader().setSectionResizeMode(QHeaderView.Stretch)
         self.table.setSelectionBehavior(QAbstractItemView.SelectRows)
         self.table.setSelectionMode(QAbstractItemView.SingleSelection)
@@ -55,18 +64,22 @@ class StripsWidget(QWidget):
         self.photo_list.setDragDropMode(QAbstractItemView.InternalMove)
         self.photo_list.setSelectionMode(QAbstractItemView.ExtendedSelection)
         self.new_photo = QLineEdit(self)
-        self.new_photo.setPlaceholderText("photo id")
+        self.new_photo.setPlaceholderText(tr("photo id"))
         self.new_photo.returnPressed.connect(self._add_photo)
 
-        buttons = {
-            "Add strip": self.add_strip, "Remove strip": self._remove_strip,
-            "Fill from image points": self._fill, "Up": lambda: self._move(-1),
-            "Down": lambda: self._move(1), "Reverse": self._reverse,
-            "Remove photo": self._remove_photos, "Add photo": self._add_photo,
+        buttons = {  # keyed by the untranslated text
+            QT_TRANSLATE_NOOP(CONTEXT, "Add strip"): self.add_strip,
+            QT_TRANSLATE_NOOP(CONTEXT, "Remove strip"): self._remove_strip,
+            QT_TRANSLATE_NOOP(CONTEXT, "Fill from image points"): self._fill,
+            QT_TRANSLATE_NOOP(CONTEXT, "Up"): lambda: self._move(-1),
+            QT_TRANSLATE_NOOP(CONTEXT, "Down"): lambda: self._move(1),
+            QT_TRANSLATE_NOOP(CONTEXT, "Reverse"): self._reverse,
+            QT_TRANSLATE_NOOP(CONTEXT, "Remove photo"): self._remove_photos,
+            QT_TRANSLATE_NOOP(CONTEXT, "Add photo"): self._add_photo,
         }
         self.buttons = {}
         for text, slot in buttons.items():
-            button = QPushButton(text, self)
+            button = QPushButton(tr(text), self)
             button.clicked.connect(slot)
             self.buttons[text] = button
 
@@ -81,10 +94,10 @@ class StripsWidget(QWidget):
         add_row.addWidget(self.buttons["Add photo"])
 
         layout = QVBoxLayout(self)
-        layout.addWidget(QLabel("Strips (a single row writes [strip], several write [[strips]]):"))
+        layout.addWidget(QLabel(tr("Strips (a single row writes [strip], several write [[strips]]):")))
         layout.addWidget(self.table, 1)
         layout.addLayout(strip_row)
-        layout.addWidget(QLabel("Photos of the selected strip, in flight order (drag to reorder):"))
+        layout.addWidget(QLabel(tr("Photos of the selected strip, in flight order (drag to reorder):")))
         layout.addWidget(self.photo_list, 2)
         layout.addLayout(photo_row)
         layout.addLayout(add_row)
@@ -178,18 +191,19 @@ class StripsWidget(QWidget):
             name = self._cell(row, 0) or f"S{row + 1}"
             photos = self._photos[row]
             if len(photos) < 2:
-                raise StripsError(
-                    f"strip {name!r}: needs at least two photos in flight order, has {len(photos)}")
+                raise StripsError(tr("strip {name!r}: needs at least two photos in flight order, has {count}").format(
+                    name=name, count=len(photos)))
             for photo in photos:
                 if photo in seen:
-                    raise StripsError(f"photo {photo!r} is in strip {seen[photo]!r} and in strip {name!r}")
+                    raise StripsError(tr("photo {photo!r} is in strip {first!r} and in strip {name!r}").format(
+                        photo=photo, first=seen[photo], name=name))
                 seen[photo] = name
             heights = [self._cell(row, 1), self._cell(row, 2)]
             out.append({
                 "name": name,
                 "photos": list(photos),
-                "flying_height_m": _float(heights[0], f"strip {name!r}: the flying height"),
-                "ground_height_m": _float(heights[1], f"strip {name!r}: the ground height"),
+                "flying_height_m": _float(heights[0], tr("strip {name!r}: the flying height").format(name=name)),
+                "ground_height_m": _float(heights[1], tr("strip {name!r}: the ground height").format(name=name)),
             })
         return out
 

@@ -23,22 +23,36 @@ from qgis.core import (
     QgsVectorLayer,
 )
 from qgis.PyQt import sip
+from qgis.PyQt.QtCore import QCoreApplication
 
-from .layers import FOOTPRINT_NAME, TABLES
+from .layers import FOOTPRINT_NAME, TABLE_PROPERTY, TABLES
+from .layers import tr as layer_tr
 
 TITLE = "aerotri"
-#: layer name in the project → layer name in the GeoPackage (the core's table names)
-GPKG_NAMES = {name: table for table, (name, _geometry, _style) in TABLES.items()} | {FOOTPRINT_NAME: "footprints"}
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate("aerotri_gpkg", text)
 
 
 class GpkgError(RuntimeError):
     """A layer could not be written; the message names the layer and says why."""
 
 
-def gpkg_layer_name(layer_name: str, taken: set[str]) -> str:
-    """``points``, ``photos``, ``models``, ``image_residuals`` for the result layers; other
-    names made safe (letters, digits, ``_``) and unique among ``taken``."""
-    base = GPKG_NAMES.get(layer_name) or re.sub(r"\W+", "_", layer_name).strip("_").lower() or "layer"
+def _table_by_layer_name() -> dict[str, str]:
+    """Result layer name (as made, i.e. translated) → table name: for result layers that lost
+    their custom property."""
+    names = {layer_tr(name): table for table, (name, _geometry, _style) in TABLES.items()}
+    names[layer_tr(FOOTPRINT_NAME)] = "footprints"
+    return names
+
+
+def gpkg_layer_name(layer: QgsVectorLayer, taken: set[str]) -> str:
+    """The core's table name for a result layer (``points``, ``photos``, ``footprints``,
+    ``models``, ``image_residuals``: its :data:`~.layers.TABLE_PROPERTY`, else its name); for
+    another layer its name made safe (letters, digits, ``_``); unique among ``taken``."""
+    table = layer.customProperty(TABLE_PROPERTY) or _table_by_layer_name().get(layer.name())
+    base = (str(table) if table else "") or re.sub(r"\W+", "_", layer.name()).strip("_").lower() or "layer"
     name, k = base, 2
     while name in taken:
         name, k = f"{base}_{k}", k + 1
@@ -53,18 +67,19 @@ def write_gpkg(layers: Sequence[QgsVectorLayer], path: str | os.PathLike,
     :raises GpkgError: no layers, or a layer could not be written (``path`` is then untouched).
     """
     if not layers:
-        raise GpkgError("there are no layers to save")
+        raise GpkgError(tr("there are no layers to save"))
     target = Path(path)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         stage = Path(tempfile.mkdtemp(prefix=".aerotri-gpkg-", dir=target.parent))
     except OSError as exc:
-        raise GpkgError(f"{target.parent} cannot be written: {exc.strerror or exc}") from None
+        raise GpkgError(tr("{folder} cannot be written: {reason}").format(
+            folder=target.parent, reason=exc.strerror or exc)) from None
     try:
         staged = stage / target.name
         names: list[str] = []
         for layer in layers:
-            name = gpkg_layer_name(layer.name(), set(names))
+            name = gpkg_layer_name(layer, set(names))
             options = QgsVectorFileWriter.SaveVectorOptions()
             options.driverName = "GPKG"
             options.fileEncoding = "UTF-8"
@@ -74,12 +89,14 @@ def write_gpkg(layers: Sequence[QgsVectorLayer], path: str | os.PathLike,
             error, message, _file, _layer = QgsVectorFileWriter.writeAsVectorFormatV3(
                 layer, str(staged), context, options)
             if error != QgsVectorFileWriter.NoError:
-                raise GpkgError(f"layer {layer.name()!r} could not be written to {target}: "
-                                f"{message or f'error code {int(error)}'}")
+                reason = message or tr("error code {code}").format(code=int(error))
+                raise GpkgError(tr("layer {name!r} could not be written to {path}: {reason}").format(
+                    name=layer.name(), path=target, reason=reason))
             names.append(name)
         os.replace(staged, target)
     except OSError as exc:
-        raise GpkgError(f"{target} cannot be written: {exc.strerror or exc}") from None
+        raise GpkgError(tr("{path} cannot be written: {reason}").format(path=target, reason=exc.strerror or exc)) \
+            from None
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return names
@@ -91,7 +108,7 @@ def group_vector_layers(group) -> list[QgsVectorLayer]:
     :raises GpkgError: the group has been removed from the project.
     """
     if group is None or sip.isdeleted(group):
-        raise GpkgError("the result group is no longer in the project; run again to save its layers")
+        raise GpkgError(tr("the result group is no longer in the project; run again to save its layers"))
     return [node.layer() for node in group.findLayers() if isinstance(node.layer(), QgsVectorLayer)]
 
 
@@ -105,8 +122,9 @@ def save_group(group, path: str, bar) -> bool:
         return False
     except Exception as exc:  # noqa: BLE001 - never let an exception escape into QGIS
         QgsMessageLog.logMessage(traceback.format_exc(), TITLE, Qgis.Critical)
-        bar.pushMessage(TITLE, f"unexpected error while saving {path}: {type(exc).__name__}: {exc}",
-                        Qgis.Critical, 0)
+        bar.pushMessage(TITLE, tr("unexpected error while saving {path}: {error}").format(
+            path=path, error=f"{type(exc).__name__}: {exc}"), Qgis.Critical, 0)
         return False
-    bar.pushMessage(TITLE, f"saved {len(names)} layers ({', '.join(names)}) to {path}", Qgis.Success, 10)
+    bar.pushMessage(TITLE, tr("saved {count} layers ({names}) to {path}").format(
+        count=len(names), names=", ".join(names), path=path), Qgis.Success, 10)
     return True

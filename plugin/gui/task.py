@@ -1,4 +1,4 @@
-"""Solving a project off the GUI thread: a :class:`QgsTask` around ``aerotri_core.run``."""
+"""Solving a project off the GUI thread: a :class:`QgsTask` around the core's ``run``."""
 
 from __future__ import annotations
 
@@ -6,16 +6,13 @@ import traceback
 from typing import Callable
 
 from qgis.core import Qgis, QgsMessageLog, QgsTask
-from qgis.PyQt.QtCore import pyqtSignal
+from qgis.PyQt.QtCore import QCoreApplication, pyqtSignal
 
-from .aerotri_core import AerotriError, Cancelled, run, write_outputs
+from ..core import AerotriError, Cancelled, missing_dependency, run, write_outputs
 
 
-def missing_dependency(exc: ImportError) -> str:
-    """A message for a Python package the core needs but this QGIS lacks."""
-    name = exc.name or str(exc)
-    return (f"aerotri needs the Python package '{name}', which this QGIS's Python does not have; "
-            f"install it into QGIS's Python (e.g. python3 -m pip install {name}) and restart QGIS")
+def tr(text: str) -> str:
+    return QCoreApplication.translate("TriangulationTask", text)
 
 
 class TriangulationTask(QgsTask):
@@ -35,7 +32,7 @@ class TriangulationTask(QgsTask):
         out_dir: str | None,
         on_finished: Callable[[TriangulationTask], None] | None = None,
     ) -> None:
-        super().__init__(f"aerotri: {project_path}", QgsTask.CanCancel)
+        super().__init__(tr("aerotri: {project}").format(project=project_path), QgsTask.CanCancel)
         self.project_path = project_path
         self.method = method
         self.out_dir = out_dir
@@ -66,7 +63,7 @@ class TriangulationTask(QgsTask):
                 self.cancelled = True
                 return False
             if self.out_dir:
-                self._progress(1.0, "writing outputs")
+                self._progress(1.0, tr("writing outputs"))
                 writing = True
                 self.written = list(write_outputs(solution, self.out_dir) or [])
             self.solution = solution
@@ -78,10 +75,11 @@ class TriangulationTask(QgsTask):
         except ImportError as exc:
             self.error = missing_dependency(exc)
         except OSError as exc:
-            where = f"could not write the outputs to {self.out_dir}" if writing else "could not read"
+            where = tr("could not write the outputs to {folder}").format(folder=self.out_dir) if writing \
+                else tr("could not read")
             self.error = f"{where}: {exc}"
         except Exception as exc:  # noqa: BLE001 - a task must never raise
-            self.error = f"unexpected error in aerotri: {type(exc).__name__}: {exc}"
+            self.error = tr("unexpected error in aerotri: {error}").format(error=f"{type(exc).__name__}: {exc}")
             self.details = traceback.format_exc()
         return False
 

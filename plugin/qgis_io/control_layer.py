@@ -1,4 +1,4 @@
-"""Control points from a QGIS point layer, written as the contract's control.csv (§3).
+"""Control points from a QGIS point layer, written as a control table (docs/format.md §3).
 
 A field mapping names the layer's fields for point id, E, N, H and type. E and N default
 to the point geometry (transformed into the project CRS), H to the geometry's Z, type to
@@ -21,9 +21,14 @@ from qgis.core import (
     QgsFeature,
     QgsPointXY,
 )
+from qgis.PyQt.QtCore import QCoreApplication
 
 CONTROL_TYPES = ("XYZ", "XY", "Z", "CHECK")
 CONTROL_COLUMNS = ["point", "E", "N", "H", "type", "sigma_E", "sigma_N", "sigma_H"]
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate("aerotri_control_layer", text)
 
 
 class ControlLayerError(ValueError):
@@ -51,7 +56,8 @@ def _number(value, what: str, where: str) -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ControlLayerError(f"{where}: {what} must be a number, got {value!r}") from None
+        raise ControlLayerError(tr("{where}: {what} must be a number, got {value!r}").format(
+            where=where, what=what, value=value)) from None
     return number
 
 
@@ -80,18 +86,20 @@ def control_rows(
         transform = QgsCoordinateTransform(source_crs, target_crs, transform_context)
     rows = []
     for feat in features:
-        where = f"{layer_name}, feature {feat.id()}"
+        where = tr("{layer}, feature {id}").format(layer=layer_name, id=feat.id())
         pid = feat[fields.point] if fields.point else None
         if _null(pid) or not str(pid).strip():
-            raise ControlLayerError(f"{where}: no point id in field {fields.point!r}")
+            raise ControlLayerError(tr("{where}: no point id in field {field!r}").format(
+                where=where, field=fields.point))
         pid = str(pid).strip()
         if isinstance(feat[fields.point], float) and float(pid).is_integer():
             pid = str(int(float(pid)))
-        where = f"{layer_name}, point {pid!r}"
+        where = tr("{layer}, point {point!r}").format(layer=layer_name, point=pid)
         ctype = feat[fields.type] if fields.type else fields.default_type
         ctype = fields.default_type if _null(ctype) or not str(ctype).strip() else str(ctype).strip().upper()
         if ctype not in CONTROL_TYPES:
-            raise ControlLayerError(f"{where}: type must be one of {', '.join(CONTROL_TYPES)}, got {ctype!r}")
+            raise ControlLayerError(tr("{where}: type must be one of {types}, got {type!r}").format(
+                where=where, types=", ".join(CONTROL_TYPES), type=ctype))
         geom = feat.geometry()
         gx = gy = gz = math.nan
         if geom is not None and not geom.isNull() and not geom.isEmpty():
@@ -102,7 +110,8 @@ def control_rows(
                 try:
                     xy = transform.transform(QgsPointXY(gx, gy))
                 except QgsCsException as exc:
-                    raise ControlLayerError(f"{where}: cannot transform into the project CRS: {exc}") from exc
+                    raise ControlLayerError(tr("{where}: cannot transform into the project CRS: {error}").format(
+                        where=where, error=exc)) from exc
                 gx, gy = xy.x(), xy.y()
         east = _number(feat[fields.east], "E", where) if fields.east else gx
         north = _number(feat[fields.north], "N", where) if fields.north else gy
@@ -113,7 +122,7 @@ def control_rows(
             row[key] = _number(feat[name], key, where) if name else math.nan
         rows.append(row)
     if not rows:
-        raise ControlLayerError(f"{layer_name}: no features, so no control points")
+        raise ControlLayerError(tr("{layer}: no features, so no control points").format(layer=layer_name))
     return rows
 
 

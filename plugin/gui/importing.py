@@ -14,7 +14,7 @@ import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .aerotri_core.formats import importers
+from ..core import import_project
 
 FORMATS = {"odm": "OpenDroneMap", "dbat": "DBAT / PhotoModeler", "gcpcsv": "GCP CSV"}
 
@@ -100,7 +100,7 @@ def run_import(request: ImportRequest) -> ImportResult:
         a folder that cannot be written); nothing is then written.
     """
     ns = options(request)
-    written, notes = importers.import_project(ns)
+    written, notes = import_project(ns)
     out = Path(ns.out)
     project_path = out / "project.toml"
     return ImportResult(ns.format, out, list(written), list(notes), project_path if project_path.is_file() else None)

@@ -1,0 +1,111 @@
+"""The plugin's one door to ``aerotri_core``: every plugin module imports the core from here.
+
+Two places the core can be, tried in this order:
+
+* **packaged**: the copy inside the plugin folder (``<plugin>/aerotri_core``, what
+  ``make package`` puts there and what QGIS loads from a zip);
+* **installed**: ``aerotri_core`` on ``sys.path`` (``pip install .`` into QGIS's Python).
+
+:data:`CORE_SOURCE` says which one was found, :data:`CORE_MODULE` its module name. No other
+plugin module imports ``aerotri_core`` (``tests/plugin/test_layout.py`` checks it).
+
+Importing this module is cheap (no numpy): the names below that need the numerical stack
+import their core module on first use, so the plugin loads in a QGIS whose Python lacks
+numpy, scipy or pyproj and says so (:func:`missing_dependency`) when the user runs.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+
+from qgis.PyQt.QtCore import QCoreApplication
+
+_PACKAGED = f"{__package__}.aerotri_core" if __package__ else None
+
+
+def _locate() -> tuple[str, str]:
+    if _PACKAGED and importlib.util.find_spec(_PACKAGED) is not None:
+        return _PACKAGED, "packaged"
+    if importlib.util.find_spec("aerotri_core") is not None:
+        return "aerotri_core", "installed"
+    raise ImportError("the aerotri core is neither inside the plugin folder (aerotri_core/, as `make package` puts "
+                      "it) nor installed in QGIS's Python (pip install aerotri)", name="aerotri_core")
+
+
+CORE_MODULE, CORE_SOURCE = _locate()
+_core = importlib.import_module(CORE_MODULE)
+
+__version__: str = _core.__version__
+AerotriError = _core.AerotriError
+InputError = _core.InputError
+Cancelled = _core.Cancelled
+Solution = _core.Solution
+run = _core.run
+solve = _core.solve
+read_project = _core.read_project
+write_outputs = _core.write_outputs
+#: table name -> the columns of its CSV file, in order (docs/format.md §4)
+COLUMNS: dict[str, list[str]] = importlib.import_module(f"{CORE_MODULE}.solution").COLUMNS
+
+
+def module(name: str):
+    """The core module ``name`` (e.g. ``"formats.importers"``), from wherever the core is."""
+    return importlib.import_module(f"{CORE_MODULE}.{name}")
+
+
+def missing_dependency(exc: ImportError) -> str:
+    """A message for a Python package the core needs but this QGIS lacks."""
+    name = exc.name or str(exc)
+    return QCoreApplication.translate(
+        "aerotri_core", "aerotri needs the Python package '{name}', which this QGIS's Python does not have; "
+        "install it into QGIS's Python (e.g. python3 -m pip install {name}) and restart QGIS").format(name=name)
+
+
+# --- project files as documents (aerotri_core.project.document / .toml_writer) -------------
+def load_document(path) -> dict:
+    """The project file as a TOML document. :raises InputError: names the file."""
+    return module("project.document").load_document(path)
+
+
+def with_absolute_paths(document: dict, base_dir) -> dict:
+    """A copy of ``document`` whose table paths are absolute, resolved against ``base_dir``."""
+    return module("project.document").with_absolute_paths(document, base_dir)
+
+
+def relative_path(path, base_dir) -> str:
+    """``path`` relative to ``base_dir`` when possible (forward slashes), else absolute."""
+    return module("project.document").relative_path(path, base_dir)
+
+
+def write_project_toml(data: dict, path, comments=()):
+    """Write a project document as TOML, atomically. :raises AerotriError: names the folder."""
+    return module("project.toml_writer").write_project_toml(data, path, comments)
+
+
+def dumps_toml(data: dict, comments=()) -> str:
+    """A project document as TOML text (the core's one writer)."""
+    return module("project.toml_writer").dumps(data, comments)
+
+
+# --- reading the user's tables before there is a project (aerotri_core.project.table_preview)
+def photos_in_image_points(path) -> list[str]:
+    """The photo ids of an image points table, naturally sorted. :raises InputError."""
+    return module("project.table_preview").photos_in_image_points(path)
+
+
+def read_fiducials_mm(path) -> dict[str, list[float]]:
+    """A calibrated fiducial table ``mark,x,y`` in mm. :raises InputError: names file and line."""
+    return module("project.table_preview").read_fiducials_mm(path)
+
+
+# --- importers (aerotri_core.formats.importers) ---------------------------------------------
+def import_project(options):
+    """``aerotri import``'s work for the options its parser makes: (files written, notes)."""
+    return module("formats.importers").import_project(options)
+
+
+__all__ = ["CORE_MODULE", "CORE_SOURCE", "COLUMNS", "AerotriError", "Cancelled", "InputError", "Solution",
+           "__version__", "dumps_toml", "import_project", "load_document", "missing_dependency", "module",
+           "photos_in_image_points", "read_fiducials_mm", "read_project", "relative_path", "run", "solve",
+           "with_absolute_paths", "write_outputs", "write_project_toml"]
