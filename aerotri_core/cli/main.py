@@ -6,7 +6,9 @@ Exit 0 solved; 2 bad input; 3 the solution failed. Errors print one line, never 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+from contextlib import contextmanager
 
 from ..errors import AerotriError
 
@@ -62,6 +64,11 @@ def _validate(args) -> int:
 
 
 def main(argv=None) -> int:
+    with _signals_as_interrupts():
+        return _main(argv)
+
+
+def _main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "simulate":
         from ..simulation.simulate import main as simulate_main
@@ -97,6 +104,39 @@ def _guard(fn) -> int:
     except AerotriError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except Terminated as exc:  # SIGTERM, SIGHUP: like Ctrl-C (staging folders removed on the way out)
+        print(f"error: terminated by {signal.Signals(exc.signum).name}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+
+
+class Terminated(KeyboardInterrupt):
+    """A termination signal, raised where the program is, so that every ``finally`` runs."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextmanager
+def _signals_as_interrupts():
+    """SIGTERM and SIGHUP raise :class:`Terminated` (exit 143 / 129) for the duration of the command."""
+    def handler(signum, frame):
+        raise Terminated(signum)
+
+    saved = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is None:
+            continue
+        try:
+            saved[sig] = signal.signal(sig, handler)
+        except (ValueError, OSError):  # not the main thread: leave the signals alone
+            pass
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)

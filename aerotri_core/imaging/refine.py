@@ -236,7 +236,16 @@ def measurement_unit_mm(project: Project, photo: str, io: InteriorOrientation | 
 
 
 def refine(project: Project) -> Refined:
-    """Refine every image measurement of the project's photos (step 2 of the paper)."""
+    """Refine every image measurement of the project's photos (step 2 of the paper).
+
+    InputError when the fiducial marks do not fit (``interior_misfit``) or a result is not
+    finite (``check_finite``).
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # checked by check_finite
+        return _refine(project)
+
+
+def _refine(project: Project) -> Refined:
     ip = project.image_points
     xy_out = np.full_like(ip.xy, np.nan)
     sigma_out = np.full(len(ip.photo), np.nan)
@@ -245,6 +254,7 @@ def refine(project: Project) -> Refined:
              "earth_curvature": 0.0, "refraction": 0.0}
     strip_of = {p: s for s in project.strips for p in s.photos}
     local = project.crs.strip().upper() == "LOCAL"
+    misfits: list[str] = []
     order = np.argsort(ip.photo, kind="stable")
     bounds = np.flatnonzero(np.r_[True, ip.photo[order][1:] != ip.photo[order][:-1], True])
     for a, b in zip(bounds[:-1], bounds[1:]):
@@ -261,6 +271,11 @@ def refine(project: Project) -> Refined:
             calibrated = np.array([cam.fiducials_mm[m] for m in marks])
             io = fit_interior(fm.xy[sel], calibrated, cam.interior_orientation, photo, marks)
             interior.append(io)
+            misfit = interior_misfit(io, fm.xy[sel], calibrated, project.options.interior_tolerance_um,
+                                     [fm.where[k] for k in sel])
+            if misfit is not None:
+                misfits.append(misfit)
+                continue
         xy = photo_mm_from_measured(project, photo, ip.xy[rows], io)
         _check_inside_format(project, photo, rows, xy, cam)
         if cam.kind == CameraKind.FILM:
@@ -278,7 +293,10 @@ def refine(project: Project) -> Refined:
             sizes["earth_curvature"] = max(sizes["earth_curvature"], _max_shift_um(ideal, new))
             ideal = new
         if project.options.refraction:
-            k = refraction_k(strip.flying_height_m, strip.ground_height_m)
+            try:
+                k = refraction_k(strip.flying_height_m, strip.ground_height_m)
+            except InputError as exc:
+                raise InputError(f"strip {strip.name!r}: {exc}") from None
             new = _invert_radial(ideal, lambda r, k=k, f=f: k * (r + r**3 / (f * f)))  # dr = K (r + r³/f²)
             sizes["refraction"] = max(sizes["refraction"], _max_shift_um(ideal, new))
             ideal = new
@@ -286,7 +304,11 @@ def refine(project: Project) -> Refined:
         unit = measurement_unit_mm(project, photo, io)
         given = ip.sigma[rows]
         sigma_out[rows] = np.where(np.isnan(given), project.weights.image_um / 1000.0, given * unit)
-    return Refined(xy_mm=xy_out, sigma_mm=sigma_out, interior=interior, corrections_um=sizes)
+    if misfits:
+        raise InputError(interior_gate_message(misfits, project.options.interior_tolerance_um))
+    refined = Refined(xy_mm=xy_out, sigma_mm=sigma_out, interior=interior, corrections_um=sizes)
+    check_finite(project, refined)
+    return refined
 
 
 def _check_inside_format(project: Project, photo: str, rows: np.ndarray, xy_mm: np.ndarray, cam: Camera) -> None:
@@ -308,3 +330,115 @@ def _check_inside_format(project: Project, photo: str, rows: np.ndarray, xy_mm: 
 
 def _max_shift_um(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.hypot(*(a - b).T).max(initial=0.0)) * 1000.0
+
+
+# ---------------------------------------------------------------------------------------
+# interior orientation as a gate; every refined number finite
+
+
+def interior_misfit(io: InteriorOrientation, comparator: np.ndarray, calibrated_mm: np.ndarray,
+                    tolerance_um: float, where: list[str]) -> str | None:
+    """None if every mark's residual is within ``tolerance_um``; else a message naming the photo and
+    the marks that do not fit, with a mark-id mix-up named when swapping two marks' calibrated
+    values makes every residual fit."""
+    size = np.hypot(io.residual_um[:, 0], io.residual_um[:, 1])
+    if size.max(initial=0.0) <= tolerance_um:
+        return None
+    bad = np.flatnonzero(size > tolerance_um)
+    listed = ", ".join(f"{io.marks[k]!r} ({size[k]:.0f} µm)" for k in bad[np.argsort(-size[bad])])
+    msg = (f"photo {io.photo!r}: the fiducial marks do not fit the camera's calibrated fiducials_mm "
+           f"({io.model} interior orientation, RMS {io.rms_um:.0f} µm); residuals above "
+           f"{tolerance_um:g} µm at mark(s) {listed} ({where[0].split(',')[0]})")
+    swap = _swap_that_fits(comparator, calibrated_mm, io, tolerance_um)
+    if swap is not None:
+        a, b = swap
+        msg += (f". Swapping marks {io.marks[a]!r} and {io.marks[b]!r} fits: are their ids mixed up "
+                f"(in the fiducial measurements, {where[a]} and {where[b]}, or in [camera.fiducials_mm])?")
+    return msg
+
+
+def _swap_that_fits(comparator: np.ndarray, calibrated_mm: np.ndarray, io: InteriorOrientation,
+                    tolerance_um: float) -> tuple[int, int] | None:
+    n = len(calibrated_mm)
+    if n <= IO_MODELS[io.model]:  # no redundancy: any assignment fits exactly
+        return None
+    best = None
+    for a in range(n):
+        for b in range(a + 1, n):
+            perm = calibrated_mm.copy()
+            perm[[a, b]] = perm[[b, a]]
+            try:
+                trial = fit_interior(comparator, perm, io.model, io.photo, io.marks)
+            except InputError:
+                continue
+            worst = float(np.hypot(*trial.residual_um.T).max())
+            if worst <= tolerance_um and (best is None or worst < best[0]):
+                best = (worst, a, b)
+    return None if best is None else (best[1], best[2])
+
+
+def interior_gate_message(misfits: list[str], tolerance_um: float) -> str:
+    head = misfits[0]
+    if len(misfits) > 1:
+        others = [m.split(":", 1)[0].removeprefix("photo ") for m in misfits[1:]]
+        head += (f" — and {len(others)} more photo(s) do not fit either: {', '.join(others[:10])}"
+                 + (" …" if len(others) > 10 else ""))
+    return head + (f". The tolerance is [adjustment] interior_tolerance_um = {tolerance_um:g}; "
+                   "check the calibrated fiducial coordinates and the mark ids")
+
+
+CAMERA_PARAMETERS = ("focal_length_mm", "principal_point_mm", "radial_distortion_um", "radial_distortion_k",
+                     "decentering_p", "pixel_size_mm", "fiducials_mm")
+
+
+def check_finite(project: Project, refined: Refined) -> None:
+    """Every refined coordinate must be a finite number; a correction that makes one infinite or NaN
+    (a focal length in metres, an absurd distortion coefficient) is an error naming the camera and
+    the parameter to look at."""
+    ip = project.image_points
+    in_strip = np.isin(ip.photo, project.photos)
+    bad = np.flatnonzero(in_strip & ~np.isfinite(refined.xy_mm).all(axis=1))
+    if not bad.size:
+        return
+    r = bad[0]
+    photo = str(ip.photo[r])
+    cam = project.camera_of(photo)
+    raise InputError(
+        f"{ip.where[r]}: point {str(ip.point[r])!r} on photo {photo!r}: the refinement gives no finite "
+        f"photo coordinate ({len(bad)} such measurement(s)); {suspect_parameter(project, cam)}"
+    )
+
+
+def suspect_parameter(project: Project, cam: Camera) -> str:
+    """Which parameter of the camera most likely makes the refinement blow up, as a phrase.
+
+    The lens correction is inverted by fixed-point iteration, which diverges where the slope
+    of dr(r) reaches 1 on the photo; a slope above 0.5 (or any non-finite dr) names the
+    distortion parameter, else the focal length is checked against the format.
+    """
+    where = f"camera {cam.name!r}"
+    fmt_mm = 0.0
+    if cam.fiducials_mm:
+        fmt_mm = float(np.abs(np.array(list(cam.fiducials_mm.values()))).max())
+    elif cam.kind == CameraKind.DIGITAL:
+        fmt_mm = max(cam.image_size_px) * cam.pixel_size_mm / 2
+    r_max = max(fmt_mm, 1.0) * 1.5
+    r = np.linspace(0.0, r_max, 301)
+    with np.errstate(all="ignore"):
+        dr = radial_distortion_mm(cam, r)
+        slope = np.abs(np.gradient(dr, r))
+    if not (np.isfinite(slope).all() and slope.max() < 0.5):
+        k = int(np.argmax(np.nan_to_num(slope, nan=np.inf)))
+        param = ("radial_distortion_k = " + str(cam.radial_k.tolist()) if cam.radial_k is not None
+                 else "radial_distortion_um")
+        return (f"{where} {param} gives a distortion of {dr[k]:.3g} mm at r = {r[k]:.0f} mm, which cannot be "
+                "inverted (dr = k0 r + k1 r³ + k2 r⁵ + k3 r⁷ with r and dr in mm; are the coefficients for "
+                "another unit or normalisation?)")
+    if cam.decentering_p is not None and not np.abs(cam.decentering_p).max() * 3 * r_max < 0.5:
+        return f"{where} decentering_p = {cam.decentering_p.tolist()} is far too large (mm⁻¹)"
+    f = cam.focal_length_mm
+    if f < 1.0 or (fmt_mm and f < fmt_mm / 50):
+        return (f"{where} focal_length_mm = {f:g} is too small for a photo of {2 * fmt_mm:.0f} mm "
+                "(given in metres or cm instead of mm?)")
+    return (f"check {where}'s focal_length_mm, principal_point_mm and distortion "
+            f"({', '.join(CAMERA_PARAMETERS)})")

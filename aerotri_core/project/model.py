@@ -125,6 +125,9 @@ class Options:
     polynomial_degree: int | None = None  # None: chosen from the control available; 0: none
     reject_blunders: bool = False
     max_iterations: int = 20
+    robust: bool = False  # [adjustment] robust: Huber re-weighting before the tests (bundle)
+    interior_tolerance_um: float = 30.0  # [adjustment] interior_tolerance_um: the fiducial gate
+    alpha: float = 0.05  # [adjustment] alpha: block-wise level of the blunder tests
 
 
 @dataclass

@@ -16,7 +16,8 @@ import numpy as np
 from ..errors import InputError
 from .model import (IO_MODELS, Camera, CameraKind, Control, ControlType, FiducialMarks, ImagePoints, Options,
                     PhotoInfo, Project, Strip, Weights, group_rows)
-from .tables import read_table
+from .schema import check_keys
+from .tables import check_id, read_table
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -92,6 +93,8 @@ class _Section:
         out = [str(x) if isinstance(x, (int, str)) and not isinstance(x, bool) else None for x in v]
         if None in out:
             raise InputError(f"{self._where(key)}: photo ids must be strings, got {v!r}")
+        for x in out:
+            check_id(x, self._where(key))
         return out
 
 
@@ -157,12 +160,16 @@ def _read_camera(sec: _Section) -> Camera:
 
 
 def _read_strip(sec: _Section, default_name: str) -> Strip:
-    return Strip(
-        name=str(sec.data.get("name", default_name)),
+    name = str(sec.data.get("name", default_name))
+    check_id(name, f"{sec.file}: [{sec.name}] name")
+    strip = Strip(
+        name=name,
         photos=sec.ids("photos"),
         flying_height_m=sec.number("flying_height_m"),
         ground_height_m=sec.number("ground_height_m", default=0.0),
     )
+    _check_strip_heights(sec, strip)
+    return strip
 
 
 def read_project(path, method: str | None = None) -> Project:
@@ -179,6 +186,7 @@ def read_project(path, method: str | None = None) -> Project:
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path.name}: not valid TOML: {exc}") from None
     file = path.name
+    check_keys(doc, file)
     base = path.parent
     proj = _Section(doc.get("project", {}), "project", file)
     name = proj.text("name", path.stem)
@@ -239,6 +247,9 @@ def read_project(path, method: str | None = None) -> Project:
         polynomial_degree=degree,
         reject_blunders=adj.boolean("reject_blunders", False),
         max_iterations=int(adj.number("max_iterations", 20, positive=True)),
+        robust=adj.boolean("robust", False),
+        interior_tolerance_um=adj.number("interior_tolerance_um", 30.0, positive=True),
+        alpha=_alpha(adj),
     )
 
     photo_info = _read_photos(base, meas, cameras)
@@ -284,10 +295,15 @@ def _read_photos(base: Path, meas: _Section, cameras: dict[str, Camera]) -> Phot
             info.camera[p] = row["camera"]
         if all(row.get(c, "") != "" for c in ("E", "N", "H")):
             info.enh[p] = np.array([t.number(i, c) for c in ("E", "N", "H")])
+            _check_range(t, i, info.enh[p], f"photo {p!r}")
             info.sigma_xy_m[p] = t.number(i, "sigma_xy_m", required=False)
             info.sigma_h_m[p] = t.number(i, "sigma_h_m", required=False)
         if all(row.get(c, "") != "" for c in ("omega_deg", "phi_deg", "kappa_deg")):
             info.angles_deg[p] = np.array([t.number(i, c) for c in ("omega_deg", "phi_deg", "kappa_deg")])
+            big = np.flatnonzero(np.abs(info.angles_deg[p]) > 360.0)
+            if big.size:
+                c = ("omega_deg", "phi_deg", "kappa_deg")[big[0]]
+                raise InputError(f"{t.where(i)}: {c} of photo {p!r} is {t.rows[i][c]}, outside ±360°")
     return info
 
 
@@ -358,6 +374,7 @@ def _read_control(path: Path, weights: Weights) -> Control:
         enh[i, 0] = t.number(i, "E", required=need_xy)
         enh[i, 1] = t.number(i, "N", required=need_xy)
         enh[i, 2] = t.number(i, "H", required=need_h)
+        _check_range(t, i, enh[i], f"control point {pid!r}")
         if typ == "XY":
             enh[i, 2] = np.nan
         if typ == "Z":
@@ -506,3 +523,43 @@ def _flight_order(project: Project) -> None:
                     f"strip {s.name!r}: photos {s.photos[j]!r} and {s.photos[j + 1]!r} share no measured point; "
                     "successive photos of a strip must overlap (out of order, or a gap in the strip?)"
                 )
+
+
+# ---------------------------------------------------------------------------------------
+# value checks that name the row, the strip or the key
+
+
+EN_LIMIT_M = 4.1e7  # no easting or northing of any CRS exceeds the earth's circumference (nor a degree)
+H_RANGE_M = (-12_000.0, 100_000.0)  # below the deepest trench / above the Kármán line: not a height
+
+
+def _check_range(t, i: int, enh: np.ndarray, what: str) -> None:
+    """E, N, H of one row within what any CRS can hold; else an error naming the row and the value."""
+    for k, c in enumerate(("E", "N")):
+        if np.isfinite(enh[k]) and abs(enh[k]) > EN_LIMIT_M:
+            raise InputError(f"{t.where(i)}: {c} of {what} is {t.rows[i][c]}, out of range "
+                             f"(|{c}| ≤ {EN_LIMIT_M:.3g} m in any CRS)")
+    lo, hi = H_RANGE_M
+    if np.isfinite(enh[2]) and not lo <= enh[2] <= hi:
+        raise InputError(f"{t.where(i)}: H of {what} is {t.rows[i]['H']}, out of range ({lo:g} to {hi:g} m)")
+
+
+def _check_strip_heights(sec: _Section, strip: Strip) -> None:
+    """The strip's flying height must be above its ground, both within the range of a height."""
+    lo, hi = H_RANGE_M
+    for key, v in (("flying_height_m", strip.flying_height_m), ("ground_height_m", strip.ground_height_m)):
+        if not lo <= v <= hi:
+            raise InputError(f"{sec.file}: strip {strip.name!r}: {key} = {v:g} is out of range ({lo:g} to {hi:g} m)")
+    if strip.flying_height_m <= strip.ground_height_m:
+        raise InputError(
+            f"{sec.file}: strip {strip.name!r}: flying_height_m = {strip.flying_height_m:g} m is not above "
+            f"ground_height_m = {strip.ground_height_m:g} m (both are heights above the datum, not above ground)"
+        )
+
+
+def _alpha(adj: _Section) -> float:
+    """[adjustment] alpha: the block-wise significance level of the blunder tests, 0 < alpha < 1."""
+    a = adj.number("alpha", 0.05, positive=True)
+    if not a < 1.0:
+        raise InputError(f"{adj.file}: [adjustment] alpha must be between 0 and 1 (block-wise level), got {a!r}")
+    return a

@@ -40,16 +40,17 @@ class Table:
             value = float(text)
         except ValueError:
             raise InputError(
-                f"{self.where(i)}: column '{column}' should be a number, got {text!r}"
+                f"{self.where(i)}: column '{column}' should be a number, got {shown(text)}"
             ) from None
         if not math.isfinite(value):
-            raise InputError(f"{self.where(i)}: column '{column}' must be a finite number, got {text!r}")
+            raise InputError(f"{self.where(i)}: column '{column}' must be a finite number, got {shown(text)}")
         return value
 
     def text(self, i: int, column: str) -> str:
         value = self.rows[i].get(column, "")
         if value == "":
             raise InputError(f"{self.where(i)}: column '{column}' is empty; an id was expected")
+        check_id(value, f"{self.where(i)}: column '{column}'")
         return value
 
 
@@ -85,8 +86,12 @@ def read_table(path: Path, required: list[str], what: str) -> Table:
             f"{path.name}, line {header_at + 1}: columns are separated by {sep}; "
             f"the {what} file must be comma-separated with the header {','.join(required)}"
         )
+    raise_field_limit()
     reader = csv.reader(lines[header_at:])
-    header = [h.strip() for h in next(reader)]
+    try:
+        header = [h.strip() for h in next(reader)]
+    except csv.Error as exc:
+        raise csv_error(path, header_at + reader.line_num, exc) from None
     missing = [c for c in required if c not in header]
     if missing:
         raise InputError(
@@ -98,7 +103,7 @@ def read_table(path: Path, required: list[str], what: str) -> Table:
         raise InputError(f"{path.name}, line {header_at + 1}: duplicate column(s) {', '.join(dup)}")
     rows: list[dict[str, str]] = []
     numbers: list[int] = []
-    for offset, cells in enumerate(reader, start=1):
+    for offset, cells in _rows(reader, path, header_at):
         line_no = header_at + 1 + offset
         if not cells or all(c.strip() == "" for c in cells):
             continue
@@ -112,3 +117,59 @@ def read_table(path: Path, required: list[str], what: str) -> Table:
         rows.append(row)
         numbers.append(line_no)
     return Table(path=path, columns=header, rows=rows, lines=numbers)
+
+
+# ---------------------------------------------------------------------------------------
+# validation: ids, cells, the csv module's limits (errors that name the file and line)
+
+FIELD_LIMIT = 64 * 1024 * 1024  # a WKT geometry column of a QGIS export can exceed csv's default 128 kB
+SHOWN_CHARS = 40
+
+
+def raise_field_limit() -> None:
+    """Let csv read cells up to FIELD_LIMIT characters (its default is 131 072)."""
+    if csv.field_size_limit() < FIELD_LIMIT:
+        csv.field_size_limit(FIELD_LIMIT)
+
+
+def shown(text: str) -> str:
+    """A cell for a message: repr, cut to SHOWN_CHARS characters."""
+    if len(text) <= SHOWN_CHARS:
+        return repr(text)
+    return repr(text[:SHOWN_CHARS]) + f"… ({len(text)} characters)"
+
+
+def check_id(value: str, where: str) -> None:
+    """An id must be printable: no control character (NUL, tab, line feed, escape, DEL, …)."""
+    bad = [c for c in value if ord(c) < 32 or 127 <= ord(c) < 160]
+    if bad:
+        raise InputError(f"{where}: the id {shown(value)} contains the control character "
+                         f"U+{ord(bad[0]):04X}; ids must be printable text")
+
+
+def csv_error(path: Path, line: int, exc: Exception) -> InputError:
+    msg = str(exc)
+    if "field larger than field limit" in msg:
+        msg = (f"a cell longer than {FIELD_LIMIT} characters (an unmatched double quote \" that runs "
+               "to the end of the file?)")
+    return InputError(f"{Path(path).name}, line {line}: cannot be read as CSV: {msg}")
+
+
+def _rows(reader, path: Path, header_at: int):
+    """(offset of the row's first line after the header, cells) for every row; a quoted cell
+    that runs over several lines (an unmatched quote) is an error naming its first line."""
+    prev = reader.line_num
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise csv_error(path, header_at + prev + 1, exc) from None
+        first = prev + 1
+        if reader.line_num != first:
+            raise InputError(
+                f"{Path(path).name}, line {header_at + first}: a quoted cell runs over lines "
+                f"{header_at + first}–{header_at + reader.line_num} (an unmatched double quote \"?)")
+        prev = reader.line_num
+        yield first - 1, cells
