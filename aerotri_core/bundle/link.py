@@ -15,6 +15,7 @@ import numpy as np
 from . import initial
 from ..geometry import rotation
 from .problem import BundleOptions, BundleProblem, BundleStart
+from .robust import adjust_robust
 from .solver import adjust
 from ..errors import SolutionError
 from ..records import Adjustment, Ground
@@ -128,8 +129,9 @@ def run_bundle(project, refined, control, ground, frame, prog):
     prob, rows = problem_from(project, refined, control, frame)
     start = start_from(prob, ground, project)
     opts = BundleOptions(max_iterations=project.options.max_iterations,
-                         reject_blunders=project.options.reject_blunders)
-    res = adjust(prob, start, opts, progress=prog.report, cancel=prog.cancel_cb)
+                         reject_blunders=project.options.reject_blunders, alpha_block=project.options.alpha)
+    solve = adjust_robust if project.options.robust else adjust
+    res = solve(prob, start, opts, progress=prog.report, cancel=prog.cancel_cb)
     solved = res.point_solved
     if not solved.any():
         raise SolutionError("bundle: no point could be solved")
@@ -162,6 +164,7 @@ def run_bundle(project, refined, control, ground, frame, prog):
             "cost": res.cost, "iterations": res.iterations, "total_iterations": res.total_iterations,
             "observations": res.n_observations, "unknowns": res.n_unknowns,
             "critical_w": res.critical_w,
+            "snooping": res.snooping,
             "iteration_seconds": res.timings_s, "covariance_seconds": res.covariance_s,
             "variance_components": res.variance_components,
             "rejections": res.rejections,

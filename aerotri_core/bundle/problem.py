@@ -126,7 +126,8 @@ class BundleOptions:
     tolerance: float = 1e-6
     step_tolerance: float = 1e-6
     reject_blunders: bool = False
-    alpha: float = 0.001
+    alpha: float = 0.001  # test-wise level of the w-tests, used when alpha_block is None
+    alpha_block: float | None = None  # block-wise level: the test-wise one follows the number of tests
     max_rejections: int = 50
     covariance: bool = True
     correlation_warning: float = 0.95
@@ -179,6 +180,7 @@ class BundleResult:
     point_cov: np.ndarray
     critical_w: float
     rejections: list[dict] = field(default_factory=list)
+    snooping: dict = field(default_factory=dict)  # snooping.Level: tests, levels, critical value, chance flags
     variance_components: dict[str, dict] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     timings_s: list[float] = field(default_factory=list)

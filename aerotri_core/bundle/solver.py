@@ -38,6 +38,7 @@ from scipy.sparse.linalg import splu
 from ..errors import Cancelled, InputError, SolutionError
 from ..geometry import rotation
 from ..geometry.collinearity import collinearity
+from . import snooping
 from . import statistics as stats
 from .problem import (_EYE3, MAX_LISTED, PHOTO_PARAMS, POINT_PARAMS, BundleOptions, BundleProblem, BundleResult,
                       BundleStart, _float_array)
@@ -550,8 +551,10 @@ def _iterate(model: _Model, state: _State, opt: BundleOptions, progress, cancel,
 
 def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | None = None,
            progress: Callable[[float, str], None] | None = None,
-           cancel: Callable[[], bool] | None = None) -> BundleResult:
-    """Adjust the block; see the module docstring. SolutionError when it cannot be solved."""
+           cancel: Callable[[], bool] | None = None, off: np.ndarray | None = None) -> BundleResult:
+    """Adjust the block; see the module docstring. SolutionError when it cannot be solved.
+
+    ``off``: indices of image observations left out from the start (``robust.adjust_robust``)."""
     opt = options if options is not None else BundleOptions()
     prob = problem.checked()
     n_p, n_n = prob.n_photos, prob.n_points
@@ -563,6 +566,9 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
         if bad.size:
             raise InputError(f"photo {ids[bad[0]]}: start {label} not finite")
     model = _Model(prob, x0)
+    if off is not None and len(off):
+        model.obs_on[np.asarray(off, dtype=np.int64)] = False
+        model.refresh()
     adjacency = stats.photo_adjacency(n_p, prob.obs_photo, prob.obs_point, n_n)
     model.order, model.bandwidth = stats.photo_order(adjacency, c0[:, :2])
     missing = model.point_on & ~np.isfinite(x0).all(axis=1)
@@ -578,6 +584,7 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
     model.check_geometry()
     state = _State(c0.copy(), a0.copy(), np.where(np.isfinite(x0), x0, 0.0))
     crit = stats.critical_value(opt.alpha)
+    lev = None
     timings: list[float] = []
     rejections: list[dict] = []
     total_it = 0
@@ -592,6 +599,9 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
             _check_cancel(cancel)
             tests = _statistics(model, state, opt)
         cov_s = time.perf_counter() - t0
+        if tests is not None:  # the critical value follows the number of tests
+            lev = snooping.level(snooping.count_tests(model, tests), opt.alpha, opt.alpha_block)
+            crit = lev.critical_w
         if not opt.reject_blunders or tests is None:
             break
         if len(rejections) >= opt.max_rejections:
@@ -602,18 +612,19 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
         if cand is None:
             break
         kind, index, comp, wval = cand
-        if not _deactivate(model, kind, index, comp):
+        entries = snooping.reject(model, tests, snooping.decide(model, tests, cand), cand, crit, rnd + 1)
+        if entries is None:
             break
         rnd += 1
-        entry = {"kind": kind, "photo": prob.photo_ids[model.ph[index]] if kind == "image" else "",
-                 "point": prob.point_ids[model.pt[index] if kind == "image" else model.cp[index]],
-                 "component": comp, "w": float(wval), "iteration": rnd}
-        rejections.append(entry)
+        entry = next(e for e in entries if e["largest"])
+        rejections += entries
         if progress is not None:
             where = f"photo {entry['photo']}, point {entry['point']}" if kind == "image" else \
                 f"control {entry['point']} {comp}"
             progress(0.0, f"rejected {where} (w = {wval:.2f}); re-solving")
-    return _result(model, state, iterations, total_it, cost, tests, crit, rejections, timings, cov_s, opt)
+    result = _result(model, state, iterations, total_it, cost, tests, crit, rejections, timings, cov_s, opt)
+    result.snooping = lev.as_dict() if lev is not None else {}
+    return result
 
 
 def _worst(model: _Model, tests: dict, crit: float):
@@ -702,7 +713,8 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
         w_ctrl = np.where(model.ka & ~(red_ctrl > 1e-6), np.nan, w_ctrl)
         w_ctrl = np.where(model.cgiven & on[:, None], w_ctrl, np.nan)
     out = {"q_photo": cof.q_photo, "q_point": cof.q_point, "r_img": red_img, "w": w_img,
-           "r_ctrl": red_ctrl, "ctrl_w": w_ctrl, "res_w": res_w, "band": model.bandwidth}
+           "r_ctrl": red_ctrl, "ctrl_w": w_ctrl, "res_w": res_w, "band": model.bandwidth,
+           "inv": inv, "q_cp": cof.q_cp, "every": every, "jc": jc_all, "jp": jp_all}  # for snooping
     # GNSS and IMU
     for key, photo, active, res, sigma, sl in (
             ("gnss", p.gnss_photo, model.ga, model.gnss_residual(state) if len(p.gnss_photo) else None,

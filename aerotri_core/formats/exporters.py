@@ -84,9 +84,23 @@ def solution_from_results(result_dir) -> Solution:
     points = []
     if (d / "points.csv").exists():
         points = [_typed(r) for r in _read_rows(d / "points.csv", ["point", "E", "N", "H"], "points")]
+    _check_counts(d, report, photos, points)
     crs = report["crs"]
     return Solution(name=str(report.get("project", d.name)), method=str(report.get("method", "")), crs=crs,
                     crs_wkt=_wkt(crs), points=points, photos=photos, report=report)
+
+
+def _check_counts(d: Path, report: dict, photos: list, points: list) -> None:
+    """photos.csv and points.csv must hold as many rows as report.json says were solved (a table cut
+    short, or from another run, would export fewer photos than the result has)."""
+    counts = report.get("counts") if isinstance(report.get("counts"), dict) else {}
+    for name, rows in (("photos", photos), ("points", points)):
+        want = counts.get(name)
+        if name == "points" and not (d / "points.csv").exists():
+            continue
+        if isinstance(want, int) and not isinstance(want, bool) and len(rows) != want:
+            raise InputError(f"{d / (name + '.csv')}: {len(rows)} {name} but report.json records {want}; "
+                             f"the table is incomplete or from another run: run the project again")
 
 
 def _typed(row: dict) -> dict:

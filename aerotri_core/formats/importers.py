@@ -454,6 +454,9 @@ def split_file_sigma(spec: str) -> tuple[Path, float]:
         try:
             sigma = float(tail)
         except ValueError:
+            if not Path(spec).exists() and Path(head).is_file():  # FILE:SIGMA with a sigma that is no number
+                raise InputError(f"--image-points {spec}: the sigma after ':' must be a positive number of "
+                                 f"pixels, got {tail!r}") from None
             return Path(spec), NAN
         if not math.isfinite(sigma) or sigma <= 0:
             raise InputError(f"--image-points {spec}: the sigma after ':' must be a positive number of pixels")
