@@ -1,9 +1,11 @@
 """Strip formation: relative orientation of each successive pair, model coordinates, and the
 cantilever assembly of section 3 of the paper.
 
-The first photo's ω, φ are zero; its κ is chosen so that the strip's x axis runs along the
-flight (the paper takes κ = 0 for a strip flown along photo x; taking the flight direction
-from the image motion lets any flight direction work, κ ≈ 90° included). b_x of the first
+The first photo's ω, φ are zero; its κ is the multiple of 90° nearest the flight direction
+(the paper takes κ = 0 for a strip flown along photo x; taking the flight direction from
+the image motion lets any flight direction work, κ ≈ 90° included): the strip's x axis is
+the first photo's x, y or −x, −y axis, whichever is nearest the flight, and ``models.csv``
+shows a textbook dependent relative orientation. b_x of the first
 model is set from the flying height so that strip units are close to metres. Each later
 model holds the left camera's rotation from the model before (rotations chained), and its
 scale (b_x) is chosen so that the elevations of the points common to both models agree.
@@ -78,12 +80,19 @@ def flight_kappa(left: PhotoObs, right: PhotoObs) -> float:
     return float(np.arctan2(-d[1], d[0]))
 
 
+def strip_kappa(flight_kappa_rad: float) -> float:
+    """κ of the first photo: the multiple of 90° nearest the flight direction (0 for a strip flown
+    along photo x, as in the paper's examples), so that the first model is a textbook dependent
+    relative orientation (left photo ω = φ = 0, κ = 0 when flown along x)."""
+    return float(np.round(flight_kappa_rad / (np.pi / 2)) * (np.pi / 2))
+
+
 def assemble(name: str, obs: list[PhotoObs], flying_above_ground_m: float,
              cancel=None, progress=None) -> StripSolution:
     """Form and assemble a strip from the refined observations of its photos in flight order."""
     if len(obs) < 2:
         raise SolutionError(f"strip {name!r}: {len(obs)} photo(s); a strip needs at least 2")
-    kappa0 = flight_kappa(obs[0], obs[1])
+    kappa0 = strip_kappa(flight_kappa(obs[0], obs[1]))
     a_left = rotation.matrix(0.0, 0.0, kappa0)
     centres = [np.zeros(3)]
     rotations = [a_left]
