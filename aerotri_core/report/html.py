@@ -208,9 +208,9 @@ def _alerts(rep: dict) -> str:
     if not blunders and not rejections:
         if "critical_w" in b:
             return (f'<div class="ok">No observation is flagged: every |w| is below the critical value '
-                    f"{_n(rep, ('bundle', 'critical_w'), '.3f')}.</div>")
+                    f"{_n(rep, ('bundle', 'critical_w'), '.3f')}.{_chance(rep)}</div>")
         return ""
-    out = ['<div class="alert" id="flagged">']
+    out = ['<div class="alert" id="flagged">', f"<p>{_chance(rep)}</p>" if _chance(rep) else ""]
     if blunders:
         out.append(f"<h2>⚠ {len(blunders)} observation(s) flagged as blunders "
                    f"(|w| &gt; {_n(rep, ('bundle', 'critical_w'), '.3f')})</h2>")
@@ -229,6 +229,18 @@ def _alerts(rep: dict) -> str:
     out.append("<p>Their image residuals are drawn in red in the image residual plots; see "
                '<a href="#image-residuals">image residuals</a> and <a href="#control">control</a>.</p></div>')
     return "".join(out)
+
+
+def _chance(rep: dict) -> str:
+    """What chance alone gives at the level of the tests (report.json bundle.snooping)."""
+    s = (rep.get("bundle") or {}).get("snooping") or {}
+    if not s.get("n_tests"):
+        return ""
+    level = (f"block-wise level {_n(rep, ('bundle', 'snooping', 'alpha_block'))}, "
+             if s.get("alpha_block") is not None else "")
+    return (f" {_n(rep, ('bundle', 'snooping', 'n_tests'), 'd')} w-tests at the test-wise level "
+            f"{_n(rep, ('bundle', 'snooping', 'alpha_test'))} ({level}Šidák): chance alone flags "
+            f"{_n(rep, ('bundle', 'snooping', 'expected_false_alarms'))} of them in a clean block.")
 
 
 def _w_of(entry: dict) -> float:
