@@ -44,6 +44,13 @@ Solution = _core.Solution
 run = _core.run
 solve = _core.solve
 read_project = _core.read_project
+
+
+def replace_control(project, rows, source: str, numbers=None):
+    """A copy of ``project`` with ``rows`` as its control (aerotri_core.project.replace_control)."""
+    return module("project").replace_control(project, rows, source, numbers)
+
+
 write_outputs = _core.write_outputs
 #: table name -> the columns of its CSV file, in order (docs/format.md §4)
 COLUMNS: dict[str, list[str]] = importlib.import_module(f"{CORE_MODULE}.solution").COLUMNS
@@ -107,5 +114,5 @@ def import_project(options):
 
 __all__ = ["CORE_MODULE", "CORE_SOURCE", "COLUMNS", "AerotriError", "Cancelled", "InputError", "Solution",
            "__version__", "dumps_toml", "import_project", "load_document", "missing_dependency", "module",
-           "photos_in_image_points", "read_fiducials_mm", "read_project", "relative_path", "run", "solve",
+           "photos_in_image_points", "read_fiducials_mm", "read_project", "relative_path", "replace_control", "run", "solve",
            "with_absolute_paths", "write_outputs", "write_project_toml"]

@@ -28,6 +28,7 @@ LAYERS: list[set[str]] = [
     {"imaging"},
     {"project"},
     {"geometry", "raster"},
+    {"atomic"},
     {"errors", "records", "solution", "_version", "_proj_env"},
 ]
 

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..geometry import rotation
 from ..errors import InputError
-from ..results.output import write_text_files
+from ..atomic import write_text_files
 from ..solution import Solution
 
 JACOBIAN_STEP_M = 5.0

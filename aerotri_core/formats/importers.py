@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..project.toml_writer import dumps
-from ..results.output import write_text_files
+from ..atomic import write_text_files
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -16,7 +16,7 @@ from .model import (
     Weights,
     group_rows,
 )
-from .reader import read_project
+from .reader import read_project, replace_control
 
 __all__ = ["IO_MODELS", "Camera", "CameraKind", "Control", "ControlType", "FiducialMarks", "ImagePoints", "Options",
-           "PhotoInfo", "Project", "Strip", "Weights", "group_rows", "read_project"]
+           "PhotoInfo", "Project", "Strip", "Weights", "group_rows", "read_project", "replace_control"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ from ..errors import InputError
 from .model import (IO_MODELS, Camera, CameraKind, Control, ControlType, FiducialMarks, ImagePoints, Options,
                     PhotoInfo, Project, Strip, Weights, group_rows)
 from .schema import check_keys
-from .tables import check_id, read_table
+from .tables import Table, check_id, read_table
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -351,8 +352,58 @@ def _read_fiducials(path: Path) -> FiducialMarks:
     return FiducialMarks(np.array(photo, dtype=str), np.array(mark, dtype=str), xy, [t.where(i) for i in range(n)])
 
 
+CONTROL_COLUMNS = ["point", "E", "N", "H", "type"]
+
+
 def _read_control(path: Path, weights: Weights) -> Control:
-    t = read_table(path, ["point", "E", "N", "H", "type"], "control")
+    return control_from_table(read_table(path, CONTROL_COLUMNS, "control"), weights)
+
+
+class _RowTable(Table):
+    """Control rows that come from somewhere other than a file (a QGIS layer): where = the
+    source and the row's own number (a feature id)."""
+
+    source: str = ""
+
+    def where(self, i: int) -> str:
+        return f"{self.source}, feature {self.lines[i]}"
+
+
+def replace_control(project: Project, rows: list[dict], source: str, numbers: list[int] | None = None) -> Project:
+    """A copy of ``project`` whose control is ``rows`` instead of its control table.
+
+    Each row is a mapping with the columns of the control table (docs/format.md §3.4:
+    point, E, N, H, type and optionally sigma_E, sigma_N, sigma_H; values as numbers or
+    text, empty/None/NaN for "not given"). The same checks as for a control file apply,
+    and messages name ``source`` and the row's number (``numbers``, default 1, 2, …).
+    The input project is not changed.
+    """
+    columns = list(CONTROL_COLUMNS) + [c for c in ("sigma_E", "sigma_N", "sigma_H")
+                                       if any(c in r for r in rows)]
+    text_rows = []
+    for r in rows:
+        cells = {}
+        for c in columns:
+            v = r.get(c)
+            if v is None or (isinstance(v, float) and not math.isfinite(v)):
+                cells[c] = ""
+            else:
+                cells[c] = (repr(float(v)) if isinstance(v, float) else str(v)).strip()
+        text_rows.append(cells)
+    table = _RowTable(path=Path(source), columns=columns, rows=text_rows,
+                      lines=list(numbers) if numbers is not None else list(range(1, len(rows) + 1)))
+    table.source = source
+    if not rows:
+        raise InputError(f"{source}: no control points")
+    control = control_from_table(table, project.weights)
+    new = replace(project, control=control, warnings=[])
+    _check(new)
+    new.warnings = list(project.warnings) + [w for w in new.warnings if w not in project.warnings]
+    return new
+
+
+def control_from_table(t: Table, weights: Weights) -> Control:
+    """The control of a table with the control columns, checked row by row."""
     n = len(t.rows)
     ids, types = [], []
     enh = np.full((n, 3), np.nan)

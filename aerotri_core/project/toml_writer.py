@@ -110,7 +110,7 @@ def write_project_toml(data: dict, path, comments: list[str] | tuple[str, ...] =
 
     :raises AerotriError: the folder cannot be written (the message names it).
     """
-    from ..results.output import write_text_files
+    from ..atomic import write_text_files
 
     path = Path(path)
     text = dumps(data, comments)

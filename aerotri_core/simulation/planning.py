@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AerotriError
-from ..results.output import write_text_files
+from ..atomic import write_text_files
 
 
 def _truth(path: Path, key: str) -> dict[str, dict]:

@@ -30,7 +30,7 @@ from qgis.core import (
 from qgis.PyQt.QtCore import QCoreApplication
 from qgis.PyQt.QtGui import QIcon
 
-from ..core import AerotriError, missing_dependency, run, write_outputs
+from ..core import AerotriError, missing_dependency, run, solve, write_outputs
 from ..paths import icon_path
 from ..qgis_io.layers import columns_of, features, solution_crs, table_fields
 from ..qgis_io.styles import StylePostProcessor
@@ -128,9 +128,10 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
                 "METHOD must be 0 (strip) or 1 (bundle), got {value!r}", "AerotriAlgorithm").format(value=value)) \
                 from None
 
-    def solve(self, project_path: str, method: str | None, feedback):
-        """Run the core with Processing's progress and cancellation; core errors become
-        :class:`QgsProcessingException` with the core's message."""
+    def solve(self, project, method: str | None, feedback):
+        """Solve ``project`` (a project file's path, or a project already read) with Processing's
+        progress and cancellation; core errors become :class:`QgsProcessingException` with the
+        core's message."""
         last = {"message": None}
 
         def progress(fraction: float, message: str | None = None) -> None:
@@ -140,7 +141,9 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
                 feedback.pushInfo(str(message))
 
         try:
-            return run(project_path, method=method, progress=progress, cancel=feedback.isCanceled)
+            if isinstance(project, (str, os.PathLike)):
+                return run(project, method=method, progress=progress, cancel=feedback.isCanceled)
+            return solve(project, method=method, progress=progress, cancel=feedback.isCanceled)
         except AerotriError as exc:
             raise QgsProcessingException(str(exc)) from exc
         except ImportError as exc:

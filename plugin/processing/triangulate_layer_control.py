@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 from qgis.core import (
     QgsProcessing,
     QgsProcessingException,
@@ -13,8 +10,8 @@ from qgis.core import (
     QgsProcessingParameterString,
 )
 
-from ..core import AerotriError, load_document, with_absolute_paths, write_project_toml
-from ..qgis_io.control_layer import ControlFields, ControlLayerError, control_rows, write_control_csv
+from ..core import AerotriError, load_document, read_project, replace_control
+from ..qgis_io.control_layer import ControlFields, ControlLayerError, control_rows
 from ..qgis_io.layers import is_local, solution_crs
 from .base import AerotriAlgorithm
 
@@ -39,8 +36,8 @@ class TriangulateLayerControlAlgorithm(AerotriAlgorithm):
     def shortHelpString(self) -> str:  # noqa: N802 - QGIS API name
         return self.tr(
             "Solves an aerotri project file, replacing its <code>[control] file</code> with the "
-            "points of a vector layer. The project file is not changed: a copy with the layer "
-            "written as control.csv is solved in a temporary folder.<br><br>"
+            "points of a vector layer. The project file is not changed and nothing is written "
+            "beside it: the project is read, its control replaced in memory, and solved.<br><br>"
             "<b>FIELD_POINT</b>: the point id (must match the ids of the image points).<br>"
             "<b>FIELD_E</b>, <b>FIELD_N</b>: easting and northing in the project CRS; not set = "
             "the point geometry, transformed from the layer CRS into the project CRS "
@@ -97,13 +94,10 @@ class TriangulateLayerControlAlgorithm(AerotriAlgorithm):
         except ControlLayerError as exc:
             raise QgsProcessingException(str(exc)) from exc
         feedback.pushInfo(self.tr("{count} control points from the layer").format(count=len(rows)))
-        work = tempfile.mkdtemp(prefix="aerotri_control_")
-        control_csv = write_control_csv(rows, os.path.join(work, "control.csv"))
-        data = with_absolute_paths(data, os.path.dirname(os.path.abspath(project)))
-        data.setdefault("control", {})["file"] = control_csv
         try:
-            derived = write_project_toml(data, os.path.join(work, os.path.basename(project)))
+            solved = replace_control(read_project(project, self.method(parameters)), rows,
+                                     self.tr("layer {name!r}").format(name=str(layer_name)))
         except AerotriError as exc:
             raise QgsProcessingException(str(exc)) from exc
-        solution = self.solve(str(derived), self.method(parameters), feedback)
+        solution = self.solve(solved, None, feedback)
         return self.write_results(solution, parameters, context, feedback)

@@ -25,7 +25,7 @@ from aerotri_core.elassal import cantilever
 from aerotri_core.errors import InputError
 from aerotri_core.geometry import rotation
 from aerotri_core.project import read_project
-from aerotri_core.results import output
+from aerotri_core import atomic
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "resources" / "sample"
@@ -324,7 +324,7 @@ def test_stale_staging_folders_are_removed_on_the_next_run(sample):
     out.mkdir()
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    host = output._owner().rsplit("-", 1)[0]
+    host = atomic._owner().rsplit("-", 1)[0]
     stale = out / f".aerotri-staging-{host}-{dead.pid}-abc123"
     live = out / f".aerotri-staging-{host}-{os.getppid()}-def456"
     other = out / f".aerotri-staging-otherhost-{dead.pid}-ghi789"

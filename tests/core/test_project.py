@@ -11,6 +11,7 @@ from aerotri_core.errors import InputError
 from aerotri_core.project import read_project
 
 ROOT = Path(__file__).resolve().parents[2]
+SAMPLE_PROJECT = ROOT / "resources" / "sample" / "project.toml"
 
 TOML = """
 [project]
@@ -100,3 +101,24 @@ def test_cli_exit_codes_and_one_line_errors(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1] == "error: c.csv, line 2: column 'H' should be a number, got 'x'"
     assert "Traceback" not in r.stderr
+
+
+def test_control_from_rows_replaces_the_table_with_the_same_checks():
+    from aerotri_core import InputError as Err
+    from aerotri_core import solve
+    from aerotri_core.project import replace_control
+
+    project = read_project(SAMPLE_PROJECT)
+    rows = [{"point": str(p), "E": float(e[0]), "N": float(e[1]), "H": float(e[2]), "type": str(t)}
+            for p, e, t in zip(project.control.point, project.control.enh, project.control.type)]
+    rows[0]["type"] = "CHECK"
+    derived = replace_control(project, rows, "layer 'gcp'", numbers=list(range(10, 10 + len(rows))))
+    assert derived.control.type[0] == "CHECK" and project.control.type[0] != "CHECK"
+    first = rows[0]["point"]
+    check = next(p for p in solve(derived).points if p["point"] == first)
+    assert check["type"] == "CHECK"
+    bad = [dict(rows[0], type="XYZQ")]
+    with pytest.raises(Err, match=r"layer 'gcp', feature 7: type of .* must be one of"):
+        replace_control(project, bad, "layer 'gcp'", numbers=[7])
+    with pytest.raises(Err, match=r"layer 'gcp', feature 3: column 'E' is empty"):
+        replace_control(project, [dict(rows[0], E=None)], "layer 'gcp'", numbers=[3])
