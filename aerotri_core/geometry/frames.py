@@ -9,11 +9,10 @@ Cartesian: the local frame is the project frame shifted to the origin.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from ..errors import InputError
+from .crs import horizontal_crs, is_local, parse_crs
 from .geocentric import Geocentric, LocalCartesian
 
 
@@ -27,21 +26,16 @@ class LocalFrame:
     def __init__(self, crs_text: str, origin_enh: np.ndarray):
         self.crs_text = crs_text
         self.origin_enh = np.asarray(origin_enh, dtype=float)
-        self.is_local = crs_text.strip().upper() == "LOCAL"
+        self.is_local = is_local(crs_text)
         self.wkt = ""
         if self.is_local:
             return
         import pyproj
 
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                crs = pyproj.CRS.from_user_input(crs_text)
-        except pyproj.exceptions.CRSError as exc:
-            raise InputError(f"[project] crs {crs_text!r} is not a CRS pyproj can read: {exc}") from None
+        crs = parse_crs(crs_text, "[project] crs")
         self.crs = crs
         self.wkt = crs.to_wkt()
-        horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
+        horizontal = horizontal_crs(crs)
         geodetic = horizontal.geodetic_crs
         if geodetic is None:
             raise InputError(

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.crs import is_local
 from ..project import Camera, CameraKind, Project
 from .refine import (
     EARTH_RADIUS_M,
@@ -140,7 +141,7 @@ def image_model(project: Project, photo: str, io: InteriorOrientation | None) ->
     cam = project.camera_of(photo)
     strip = next(s for s in project.strips if photo in s.photos)
     k = refraction_k(strip.flying_height_m, strip.ground_height_m) if project.options.refraction else 0.0
-    local = project.crs.strip().upper() == "LOCAL"
+    local = is_local(project.crs)
     c = 0.0
     if local and project.options.earth_curvature:
         f = cam.focal_length_mm

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..errors import InputError
+from ..geometry.crs import is_local
 from ..project import IO_MODELS, Camera, CameraKind, Project
 
 TOLERANCE_MM = 1e-10
@@ -244,7 +245,7 @@ def refine(project: Project) -> Refined:
     sizes = {"interior_orientation": 0.0, "principal_point": 0.0, "lens_distortion": 0.0,
              "earth_curvature": 0.0, "refraction": 0.0}
     strip_of = {p: s for s in project.strips for p in s.photos}
-    local = project.crs.strip().upper() == "LOCAL"
+    local = is_local(project.crs)
     order = np.argsort(ip.photo, kind="stable")
     bounds = np.flatnonzero(np.r_[True, ip.photo[order][1:] != ip.photo[order][:-1], True])
     for a, b in zip(bounds[:-1], bounds[1:]):

@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import AerotriError
+from ..geometry.crs import is_local, urn
 from ..solution import COLUMNS, Solution, cell
 
 CSV_FILES = {"points": "points.csv", "photos": "photos.csv", "models": "models.csv",
@@ -52,8 +53,8 @@ def geojson(solution: Solution, table: str) -> dict:
         feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [r["E"], r["N"], r["H"]]},
                       "properties": props})
     out = {"type": "FeatureCollection", "name": f"{solution.name} {table}", "features": feats}
-    if solution.crs.upper() != "LOCAL":
-        out["crs"] = {"type": "name", "properties": {"name": _crs_urn(solution.crs)}}
+    if not is_local(solution.crs):
+        out["crs"] = {"type": "name", "properties": {"name": urn(solution.crs)}}
     return out
 
 
@@ -62,15 +63,9 @@ def footprints_geojson(solution: Solution) -> dict:
     feats = [{"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [f["ring"]]},
               "properties": {"photo": f["photo"], "strip": f["strip"]}} for f in solution.footprints]
     out = {"type": "FeatureCollection", "name": f"{solution.name} footprints", "features": feats}
-    if solution.crs.upper() != "LOCAL":
-        out["crs"] = {"type": "name", "properties": {"name": _crs_urn(solution.crs)}}
+    if not is_local(solution.crs):
+        out["crs"] = {"type": "name", "properties": {"name": urn(solution.crs)}}
     return out
-
-
-def _crs_urn(crs: str) -> str:
-    if crs.upper().startswith("EPSG:"):
-        return f"urn:ogc:def:crs:EPSG::{crs.split(':', 1)[1]}"
-    return crs
 
 
 @contextmanager

@@ -6,28 +6,26 @@ local vertical at each camera, ground points in a von Gruber layout, images by c
 in ECEF, then refraction → lens distortion → principal point → film affinity / pixel grid
 → noise. ``simulate(SimOptions(), out_dir)`` writes a complete project (project.toml,
 image_points.csv, fiducials.csv, control.csv) and its truth (truth_points.csv,
-truth_photos.csv); ``python -m aerotri_core simulate --out DIR`` does the same.
+truth_photos.csv); ``aerotri simulate --out DIR`` (``aerotri_core.cli.simulate``) does the same.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
-import sys
 import tempfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from geographiclib.geodesic import Geodesic
 from pyproj import CRS, Transformer
-from pyproj.exceptions import CRSError
 from scipy.interpolate import CubicSpline
 
+from ..errors import InputError
 from ..geometry import rotation
-from ..errors import AerotriError, InputError
+from ..geometry.crs import is_local, parse_crs, utm_epsg, utm_zone
 
 CAMERAS = ("film", "digital", "mm")
 GRUBER_ACROSS = 0.35  # von Gruber rows at ± this fraction of the footprint across track
@@ -211,15 +209,11 @@ def _format_mm(o: SimOptions) -> tuple[float, float]:
 
 
 def _project_crs(o: SimOptions, lat_deg: float, lon_deg: float) -> CRS:
-    if o.crs == "auto":
-        zone = int(math.floor((lon_deg + 180.0) / 6.0)) % 60 + 1
-        return CRS.from_epsg((32600 if lat_deg >= 0 else 32700) + zone)
-    if o.crs.upper() == "LOCAL":
+    if o.crs == "auto":  # the plain 6° zone (no Norway/Svalbard exception), as it has always been
+        return CRS.from_user_input(utm_epsg(utm_zone(lon_deg, lat_deg, exceptions=False), south=lat_deg < 0))
+    if is_local(o.crs):
         raise InputError("simulate: crs 'LOCAL' is not simulated; give 'auto' or a projected CRS")
-    try:
-        crs = CRS.from_user_input(o.crs)
-    except CRSError as exc:
-        raise InputError(f"simulate: crs {o.crs!r} is not a CRS pyproj reads: {exc}") from exc
+    crs = parse_crs(o.crs, "simulate: crs")
     if crs.geodetic_crs is None:
         raise InputError(f"simulate: crs {o.crs!r} has no geodetic datum")
     return crs
@@ -599,56 +593,3 @@ def _write_csv(path: Path, header: list[str], rows: list[list], decimals: int) -
         return repr(round(float(v), decimals)) if isinstance(v, (float, np.floating)) else str(v)
 
     _write_text(path, "\n".join([",".join(header)] + [",".join(cell(v) for v in r) for r in rows]) + "\n")
-
-
-# ---------------------------------------------------------------- command line
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m aerotri_core simulate --out DIR [options]``; returns the exit code."""
-    ap = argparse.ArgumentParser(prog="python -m aerotri_core simulate",
-                                 description="Write a synthetic strip or block with its truth.")
-    ap.add_argument("--out", required=True, help="output folder")
-    ap.add_argument("--preset", choices=["sample"], help="the bundled demo strip")
-    for flag, dest, typ in [("--photos", "n_photos", int), ("--strips", "n_strips", int),
-                            ("--overlap", "overlap", float), ("--sidelap", "sidelap", float),
-                            ("--noise-um", "noise_um", float), ("--tilt-deg", "tilt_deg", float),
-                            ("--relief-m", "relief_m", float), ("--kappa-offset-deg", "kappa_offset_deg", float),
-                            ("--azimuth-deg", "azimuth_deg", float), ("--lat-deg", "lat_deg", float),
-                            ("--lon-deg", "lon_deg", float), ("--scale", "scale", float),
-                            ("--focal-length-mm", "focal_length_mm", float), ("--n-check", "n_check", int),
-                            ("--points-per-model", "points_per_model", int), ("--crs", "crs", str),
-                            ("--seed", "seed", int), ("--name", "name", str)]:
-        ap.add_argument(flag, dest=dest, type=typ)
-    ap.add_argument("--camera", choices=list(CAMERAS))
-    ap.add_argument("--control", help="ends_middle | every:K | edges | none")
-    for flag, dest in [("--no-distortion", "distortion"), ("--no-refraction", "refraction"),
-                       ("--no-affinity", "film_affinity"), ("--no-principal-point", "principal_point"),
-                       ("--same-direction", "alternate_directions")]:
-        ap.add_argument(flag, dest=dest, action="store_const", const=False)
-    ap.add_argument("--evaluate", action="store_true",
-                    help="also solve it with the strip method and the bundle and report the accuracy "
-                         "against the truth (accuracy.json): what a flight plan will give")
-    args = vars(ap.parse_args(argv))
-    out, preset, evaluate = args.pop("out"), args.pop("preset"), args.pop("evaluate")
-    options = replace(SAMPLE if preset == "sample" else SimOptions(),
-                      **{k: v for k, v in args.items() if v is not None})
-    try:
-        res = simulate(options, out)
-    except AerotriError as exc:
-        print(str(exc), file=sys.stderr)
-        return exc.exit_code
-    types = list(res.control_types.values())
-    print(f"simulate: {len(res.photo_ids)} photos in {options.n_strips} strip(s), {len(res.point_ids)} points "
-          f"({types.count('XYZ')} XYZ, {types.count('CHECK')} CHECK), {res.n_image_points} image points, "
-          f"{res.crs} -> {res.out_dir}", file=sys.stderr)
-    if evaluate:
-        from .planning import summary_lines, write_evaluation
-
-        for line in summary_lines(write_evaluation(out)):
-            print(line, file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))

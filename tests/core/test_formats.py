@@ -1,4 +1,5 @@
-"""Importers and exporters (docs/formats.md) against independent re-computations.
+"""Importers and exporters (docs/formats.md) against independent re-computations, through the
+typed requests of ``aerotri_core.formats`` (``import_project``, ``export_solution``).
 
 Control in the project CRS is checked against pyproj called here directly; orthority's
 camera model is written out again here from its documentation and code (R = Rx·Ry·Rz camera
@@ -20,25 +21,28 @@ import pytest
 from pyproj import CRS, Transformer
 
 from aerotri_core import run, write_outputs
-from aerotri_core.geometry import rotation
+from aerotri_core.cli import main as aerotri
+from aerotri_core.cli.import_ import request_from_argv
 from aerotri_core.errors import InputError
-from aerotri_core.formats.exporters import (
-    applanix_text,
-    grid_angles_deg,
-    odm_geo_text,
-    orthority_exterior_csv,
-    orthority_interior_yaml,
-    read_applanix,
-    read_orthority_exterior,
+from aerotri_core.formats import (
+    BlockOptions,
+    DbatImport,
+    ExportRequest,
+    GcpCsvImport,
+    ImagePointsFile,
+    OdmImport,
+    PixelCamera,
+    export_solution,
+    import_project,
     solution_from_results,
-    write_applanix,
-    write_odm_geo,
-    write_orthority,
 )
-from aerotri_core.formats.exporters import main as export_main
+from aerotri_core.formats.applanix import applanix_text, read_applanix
+from aerotri_core.formats.grid import grid_angles_deg
+from aerotri_core.formats.odm import odm_geo_text, read_geo_txt
+from aerotri_core.formats.orthority import orthority_exterior_csv, orthority_interior_yaml, read_orthority_exterior
+from aerotri_core.geometry import rotation
+from aerotri_core.geometry.crs import utm_crs_for
 from aerotri_core.geometry.frames import project_origin
-from aerotri_core.formats.importers import main as import_main
-from aerotri_core.formats.importers import read_geo_txt, utm_crs_for
 from aerotri_core.project import Camera, CameraKind, read_project
 from aerotri_core.imaging.refine import decentering_mm, radial_distortion_mm
 from aerotri_core.simulation.simulate import SimOptions, simulate
@@ -56,8 +60,10 @@ DBAT = next((p for p in (ROOT.parent / "shared" / "data" / "dbat-sxb", Path("/wo
 SXB_HAND = ROOT / "tests" / "data" / "sxb"
 CAMERA_ARGS = ["--focal-mm", "152.847", "--pixel-size-mm", "0.006", "--image-size-px", "8858", "12996",
                "--principal-point-mm", "0.012", "-0.008"]
-SXB_CAMERA = ["--focal-mm", "123.9392", "--pixel-size-mm", "0.006", "--image-size-px", "8858", "12996",
-              "--principal-point-corner-mm", "26.577", "38.811"]
+CAMERA = PixelCamera(152.847, 0.006, (8858, 12996), principal_point_mm=(0.012, -0.008))
+SXB_CAMERA = PixelCamera(123.9392, 0.006, (8858, 12996), principal_point_corner_mm=(26.577, 38.811))
+SXB_CAMERA_ARGS = ["--focal-mm", "123.9392", "--pixel-size-mm", "0.006", "--image-size-px", "8858", "12996",
+                   "--principal-point-corner-mm", "26.577", "38.811"]
 
 
 def rows(path: Path) -> list[dict]:
@@ -163,10 +169,11 @@ def sxb_import(tmp_path_factory):
     if not DBAT.exists():
         pytest.skip(f"{DBAT} (DBAT's Strasbourg files) is not on this machine")
     out = tmp_path_factory.mktemp("sxb_import")
-    assert import_main(["dbat", str(DBAT / "sxb-control.txt"),
-                        "--image-points", f"{DBAT / 'markpts.txt'}:0.5",
-                        "--image-points", f"{DBAT / 'smartpts.txt'}:1.0",
-                        "--check", "351,410", *SXB_CAMERA, "--out", str(out)]) == 0
+    result = import_project(DbatImport(DBAT / "sxb-control.txt", (ImagePointsFile(DBAT / "markpts.txt", 0.5),
+                                                                  ImagePointsFile(DBAT / "smartpts.txt", 1.0)),
+                                       out, SXB_CAMERA, check=("351", "410")))
+    assert [p.name for p in result.written] == ["project.toml", "image_points.csv", "control.csv"]
+    assert result.project_path == out / "project.toml" and result.format == "dbat"
     return out
 
 
@@ -211,6 +218,39 @@ def test_sxb_import_gives_the_same_solution(sxb_solutions, table, key):
     assert sxb_solutions[0].report["sigma0"] == pytest.approx(sxb_solutions[1].report["sigma0"], abs=1e-9)
 
 
+def test_sxb_import_from_the_command_line_writes_the_same_bytes(sxb_import, tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert aerotri(["import", "photomodeler", str(DBAT / "sxb-control.txt"),
+                    "--image-points", f"{DBAT / 'markpts.txt'}:0.5", "--image-points", f"{DBAT / 'smartpts.txt'}:1.0",
+                    "--check", "351,410", *SXB_CAMERA_ARGS, "--out", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "import photomodeler: project CRS LOCAL"
+    assert err[-1] == f"import photomodeler: wrote project.toml, image_points.csv, control.csv to {out}"
+    for name in ("project.toml", "image_points.csv", "control.csv"):
+        assert (out / name).read_bytes() == (sxb_import / name).read_bytes(), name
+
+
+def test_command_line_builds_the_typed_request():
+    assert request_from_argv(["dbat", "c.txt", "--image-points", "m.txt:0.5", "--image-points", "s.txt",
+                              "--check", "351, 410", *SXB_CAMERA_ARGS, "--out", "o", "--strip", "A=1,2",
+                              "--strip", "B=3", "--no-refraction", "--method", "strip"]) == DbatImport(
+        "c.txt", [ImagePointsFile("m.txt", 0.5), ImagePointsFile("s.txt")], "o", SXB_CAMERA, check=("351", "410"),
+        block=BlockOptions(strips=[("A", ["1", "2"]), ("B", ["3"])], refraction=False, method="strip"))
+    assert request_from_argv(["photomodeler", "c.txt", "--out", "o"]) == DbatImport("c.txt", (), "o")
+    assert request_from_argv(["odm", "g.txt", "--geo", "geo.txt", *CAMERA_ARGS, "--crs", "EPSG:32617",
+                              "--image-sigma-px", "2", "--check-prefix", "CP", "--force", "--radial-k", "0", "1e-8",
+                              "--flying-height-m", "1700", "--name", "n", "--out", "o"]) == OdmImport(
+        Path("g.txt"), Path("o"), PixelCamera(152.847, 0.006, (8858, 12996), (0.012, -0.008), radial_k=(0.0, 1e-8)),
+        geo=Path("geo.txt"), crs="EPSG:32617", check_prefix="CP", force=True,
+        block=BlockOptions(image_sigma_px=2.0, flying_height_m=1700.0, name="n"))
+    assert request_from_argv(["gcpcsv", "g.csv", "--input-crs", "EPSG:4326", "--out", "o"]) == GcpCsvImport(
+        "g.csv", "o", input_crs="EPSG:4326")
+    with pytest.raises(InputError, match=r"--strip 'A': expected NAME=PHOTO,PHOTO"):
+        request_from_argv(["odm", "g.txt", "--strip", "A", "--out", "o"])
+    with pytest.raises(InputError, match=r"--image-points m.txt:-1: the sigma after ':' must be a positive"):
+        request_from_argv(["dbat", "c.txt", "--image-points", "m.txt:-1", "--out", "o"])
+
+
 def test_principal_point_from_the_sensor_corner(sxb_import):
     assert toml(sxb_import / "project.toml")["camera"]["principal_point_mm"] == pytest.approx([0.003, 0.177],
                                                                                              abs=1e-12)
@@ -252,9 +292,10 @@ def write_geo_txt(path: Path, block) -> None:
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-def import_odm(tmp: Path, gcp: Path, *extra: str) -> Path:
+def import_odm(tmp: Path, gcp: Path, block: BlockOptions = BlockOptions(refraction=False), **request) -> Path:
     out = tmp / f"project_{gcp.stem}"
-    assert import_main(["odm", str(gcp), *CAMERA_ARGS, "--no-refraction", "--out", str(out), *extra]) == 0
+    result = import_project(OdmImport(gcp, out, CAMERA, block=block, **request))
+    assert result.project_path == out / "project.toml"
     return out
 
 
@@ -262,7 +303,7 @@ def test_odm_wgs84_control_is_in_the_utm_zone_of_the_points(tmp_path, block):
     gcp = tmp_path / "gcp_wgs84.txt"
     write_gcp_list(gcp, block, "EPSG:4326", "EPSG:4326")
     check = "P" + rows(block.image_points_path)[0]["point"]
-    out = import_odm(tmp_path, gcp, "--check", check)
+    out = import_odm(tmp_path, gcp, check=(check,))
     assert toml(out / "project.toml")["project"]["crs"] == "EPSG:32616"
     lonlat = {}
     for line in gcp.read_text().splitlines()[1:]:
@@ -292,7 +333,7 @@ def test_odm_utm_control_as_given_or_transformed_by_pyproj(tmp_path, block):
     for c in control:
         t = min(truth.values(), key=lambda r: abs(float(r["E"]) - fnum(c["E"])) + abs(float(r["N"]) - fnum(c["N"])))
         assert [fnum(c[k]) for k in "ENH"] == [float(t[k]) for k in "ENH"]  # copied, not transformed
-    out17 = import_odm(tmp_path / "z17", gcp, "--crs", "EPSG:32617")
+    out17 = import_odm(tmp_path / "z17", gcp, crs="EPSG:32617")
     tr = Transformer.from_crs("EPSG:32616", "EPSG:32617", always_xy=True)
     for c16, c17 in zip(control, rows(out17 / "control.csv")):
         e, n = tr.transform(fnum(c16["E"]), fnum(c16["N"]))
@@ -303,7 +344,7 @@ def test_odm_image_points_and_geo_txt(tmp_path, block):
     gcp, geo = tmp_path / "gcp_list.txt", tmp_path / "geo.txt"
     write_gcp_list(gcp, block, "+proj=longlat +datum=WGS84 +no_defs", "EPSG:4326")
     write_geo_txt(geo, block)
-    out = import_odm(tmp_path, gcp, "--geo", str(geo))
+    out = import_odm(tmp_path, gcp, geo=geo)
     measured = {(f"IMG_{r['photo']}.JPG", f"P{r['point']}"): r for r in rows(block.image_points_path)}
     imported = {(r["photo"], r["point"]): r for r in rows(out / "image_points.csv")}
     assert imported.keys() == measured.keys()
@@ -332,8 +373,8 @@ def test_odm_image_points_and_geo_txt(tmp_path, block):
 def test_flying_height_from_the_image_scale(tmp_path, block):
     gcp = tmp_path / "gcp_list.txt"
     write_gcp_list(gcp, block, "EPSG:32616", None)
-    strip = ",".join(f"IMG_{p}.JPG" for p in ("1001", "1002", "1003", "1004"))
-    out = import_odm(tmp_path, gcp, "--strip", f"A={strip}", "--method", "strip")
+    strip = tuple(f"IMG_{p}.JPG" for p in ("1001", "1002", "1003", "1004"))
+    out = import_odm(tmp_path, gcp, BlockOptions(refraction=False, strips=(("A", strip),), method="strip"))
     proj = toml(out / "project.toml")
     assert proj["project"]["method"] == "strip"
     assert [s["name"] for s in proj["strips"]] == ["A"]
@@ -369,7 +410,8 @@ def test_gcpcsv_round_trip(tmp_path, block, name):
     original = rows(block.control_path)
     (tmp_path / name).write_text("\n".join([f"# GCPs {name}", header] + [sep.join(make(r)) for r in original]) + "\n",
                                  encoding="utf-8")
-    assert import_main(["gcpcsv", str(tmp_path / name), "--out", str(tmp_path / "p")]) == 0
+    result = import_project(GcpCsvImport(tmp_path / name, tmp_path / "p"))
+    assert [p.name for p in result.written] == ["control.csv"] and result.project_path is None
     got = by(rows(tmp_path / "p" / "control.csv"), "point")
     assert list(got) == [r["point"] for r in original]
     for r in original:
@@ -396,9 +438,10 @@ def test_gcpcsv_lonlat_into_an_existing_project(tmp_path, block):
     (proj / "project.toml").write_text('[project]\ncrs = "EPSG:32617"\n', encoding="utf-8")
     (proj / "control.csv").write_text("point,E,N,H,type\n", encoding="utf-8")
     with pytest.raises(InputError, match="--force"):
-        import_main(["gcpcsv", str(tmp_path / "gcps.csv"), "--out", str(proj)])
+        import_project(GcpCsvImport(tmp_path / "gcps.csv", proj))
     check = rows(block.control_path)[0]["point"]
-    assert import_main(["gcpcsv", str(tmp_path / "gcps.csv"), "--out", str(proj), "--force", "--check", check]) == 0
+    result = import_project(GcpCsvImport(tmp_path / "gcps.csv", proj, force=True, check=(check,)))
+    assert result.notes[0] == "CRS EPSG:32617" and result.project_path == proj / "project.toml"
     to17 = Transformer.from_crs("EPSG:4326", "EPSG:32617", always_xy=True)
     got = by(rows(proj / "control.csv"), "point")
     for line in lines[1:]:
@@ -437,7 +480,8 @@ def test_orthority_in_utm_reproduces_the_images(tmp_path, block):
     convergence (about 1.3° here) the error would be hundreds of pixels."""
     solution = truth_solution(block)
     project = read_project(block.project_path)
-    write_orthority(solution, tmp_path, project)
+    written = export_solution(ExportRequest("orthority", solution, tmp_path, project))
+    assert [p.name for p in written] == ["exterior.csv", "exterior.prj", "interior.yaml"]
     interior = load_yaml(tmp_path / "interior.yaml")["default"]
     assert interior["type"] == "pinhole"
     ext = by(read_orthority_exterior(tmp_path / "exterior.csv"), "filename")
@@ -463,7 +507,7 @@ def test_orthority_local_is_exactly_our_collinearity(tmp_path, sxb_solutions):
     the file's micrometre positions allow."""
     solution = sxb_solutions[0]
     project = read_project(SXB_HAND / "project.toml")
-    write_orthority(solution, tmp_path, project)
+    export_solution(ExportRequest("orthority", solution, tmp_path, project))
     assert not (tmp_path / "exterior.prj").exists()
     interior = load_yaml(tmp_path / "interior.yaml")["default"]
     ext = by(read_orthority_exterior(tmp_path / "exterior.csv"), "filename")
@@ -563,7 +607,7 @@ def test_grid_kappa_is_the_meridian_convergence(block):
 
 def test_applanix_write_read(tmp_path, block):
     solution = truth_solution(block)
-    write_applanix(solution, tmp_path)
+    export_solution(ExportRequest("applanix", solution, tmp_path))
     text = (tmp_path / "exterior_applanix.txt").read_text()
     assert text.splitlines()[0] == "(position in Meters, orientation in Degrees, lat, long in Deg)"
     assert text.splitlines()[1].split("\t")[:3] == ["ID", "# EVENT", "TIME(s)"]
@@ -581,7 +625,7 @@ def test_applanix_write_read(tmp_path, block):
 
 def test_odm_geo_export_imports_back(tmp_path, block):
     solution = truth_solution(block)
-    write_odm_geo(solution, tmp_path)
+    export_solution(ExportRequest("odm-geo", solution, tmp_path))
     crs, back = read_geo_txt(tmp_path / "geo.txt")
     assert crs == "EPSG:32616"
     for r, p in zip(back, solution.photos):
@@ -599,27 +643,28 @@ def test_export_command_reads_a_result_folder(tmp_path, sxb_solutions):
     write_outputs(solution, tmp_path / "result")
     back = solution_from_results(tmp_path / "result")
     assert [p["photo"] for p in back.photos] == [p["photo"] for p in solution.photos]
-    assert export_main(["orthority", str(tmp_path / "result"), "--out", str(tmp_path / "o"),
-                        "--project", str(SXB_HAND / "project.toml")]) == 0
+    export_solution(ExportRequest("orthority", tmp_path / "result", tmp_path / "o", SXB_HAND / "project.toml"))
     direct = by(read_orthority_exterior_text(tmp_path, orthority_exterior_csv(solution)), "filename")
     for r in read_orthority_exterior(tmp_path / "o" / "exterior.csv"):  # photos.csv has 6 decimals
         assert r["camera"] == "default"
         d = direct[r["filename"]]
         assert [r[c] for c in ORTHO] == pytest.approx([d[c] for c in ORTHO], abs=2e-6)
     assert (tmp_path / "o" / "interior.yaml").exists()
-    assert export_main(["applanix", str(tmp_path / "result"), "--out", str(tmp_path / "o")]) == 0
+    assert aerotri(["export", "applanix", str(tmp_path / "result"), "--out", str(tmp_path / "o")]) == 0
     assert len(read_applanix(tmp_path / "o" / "exterior_applanix.txt")) == 5
     with pytest.raises(InputError, match="not a result folder"):
-        export_main(["applanix", str(tmp_path), "--out", str(tmp_path / "o")])
+        export_solution(ExportRequest("applanix", tmp_path, tmp_path / "o"))
+    with pytest.raises(InputError, match="unknown export format 'pix4d'; one of orthority, applanix, odm-geo"):
+        export_solution(ExportRequest("pix4d", solution, tmp_path / "o"))
 
 
 # ---------------------------------------------------------------------------------------
 # errors name the file and the line
 
 
-def _odm(tmp: Path, text: str, *extra: str, name: str = "gcp_list.txt"):
+def _odm(tmp: Path, text: str, name: str = "gcp_list.txt", **request):
     (tmp / name).write_text(text, encoding="utf-8")
-    return import_main(["odm", str(tmp / name), *CAMERA_ARGS, "--out", str(tmp / "out"), *extra])
+    return import_project(OdmImport(tmp / name, tmp / "out", CAMERA, **request))
 
 
 @pytest.mark.parametrize("text,message", [
@@ -640,16 +685,16 @@ def test_gcp_list_errors(tmp_path, text, message):
 def test_geo_txt_errors(tmp_path):
     (tmp_path / "geo.txt").write_text("EPSG:4326\nIMG_1.JPG -85.0 40.0 1700 0 0 0 0.05 x\n", encoding="utf-8")
     with pytest.raises(InputError, match=r"geo.txt, line 2: vert_acc should be a number"):
-        _odm(tmp_path, "EPSG:32616\n670000 4429000 200 10 20 IMG_1.JPG\n", "--geo", str(tmp_path / "geo.txt"))
+        _odm(tmp_path, "EPSG:32616\n670000 4429000 200 10 20 IMG_1.JPG\n", geo=tmp_path / "geo.txt")
     (tmp_path / "geo.txt").write_text("EPSG:4326\nIMG_1.JPG -85.0\n", encoding="utf-8")
     with pytest.raises(InputError, match=r"geo.txt, line 2: 2 field\(s\); expected image_name geo_x geo_y"):
-        _odm(tmp_path, "EPSG:32616\n670000 4429000 200 10 20 IMG_1.JPG\n", "--geo", str(tmp_path / "geo.txt"))
+        _odm(tmp_path, "EPSG:32616\n670000 4429000 200 10 20 IMG_1.JPG\n", geo=tmp_path / "geo.txt")
 
 
 def test_odm_without_a_camera_says_which_options(tmp_path):
     (tmp_path / "gcp_list.txt").write_text("EPSG:32616\n670000 4429000 200 10 20 a.jpg\n", encoding="utf-8")
     with pytest.raises(InputError, match=r"--focal-mm --pixel-size-mm --image-size-px"):
-        import_main(["odm", str(tmp_path / "gcp_list.txt"), "--out", str(tmp_path / "out")])
+        import_project(OdmImport(tmp_path / "gcp_list.txt", tmp_path / "out"))
 
 
 @pytest.mark.parametrize("control,points,message", [
@@ -665,16 +710,16 @@ def test_dbat_errors(tmp_path, control, points, message):
     (tmp_path / "control.txt").write_text(control, encoding="utf-8")
     (tmp_path / "pts.txt").write_text(points, encoding="utf-8")
     with pytest.raises(InputError, match=message):
-        import_main(["dbat", str(tmp_path / "control.txt"), "--image-points", f"{tmp_path / 'pts.txt'}:0.5",
-                     *CAMERA_ARGS, "--out", str(tmp_path / "out")])
+        import_project(DbatImport(tmp_path / "control.txt", (ImagePointsFile(tmp_path / "pts.txt", 0.5),),
+                                  tmp_path / "out", CAMERA))
 
 
 def test_dbat_check_ids_must_exist(tmp_path):
     (tmp_path / "control.txt").write_text("1, a, 1, 2, 3\n", encoding="utf-8")
     (tmp_path / "pts.txt").write_text("1, 1, 10, 20\n", encoding="utf-8")
     with pytest.raises(InputError, match=r"--check: no control point '9'"):
-        import_main(["dbat", str(tmp_path / "control.txt"), "--image-points", str(tmp_path / "pts.txt"),
-                     "--check", "9", *CAMERA_ARGS, "--out", str(tmp_path / "out")])
+        import_project(DbatImport(tmp_path / "control.txt", [ImagePointsFile(tmp_path / "pts.txt")],
+                                  tmp_path / "out", CAMERA, check=["9"]))
 
 
 @pytest.mark.parametrize("text,message", [
@@ -688,7 +733,7 @@ def test_dbat_check_ids_must_exist(tmp_path):
 def test_gcpcsv_errors(tmp_path, text, message):
     (tmp_path / "gcps.csv").write_text(text, encoding="utf-8")
     with pytest.raises(InputError, match=message):
-        import_main(["gcpcsv", str(tmp_path / "gcps.csv"), "--out", str(tmp_path / "out")])
+        import_project(GcpCsvImport(tmp_path / "gcps.csv", tmp_path / "out"))
 
 
 def test_cli_import_error_is_one_line_exit_2(tmp_path):

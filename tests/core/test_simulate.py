@@ -18,9 +18,10 @@ import pytest
 from pyproj import CRS, Geod, Transformer
 from scipy.interpolate import CubicSpline
 
-from aerotri_core.geometry import rotation
+from aerotri_core.cli import main as aerotri
 from aerotri_core.errors import InputError
-from aerotri_core.simulation.simulate import SAMPLE, SimOptions, main, refraction_k, simulate
+from aerotri_core.geometry import rotation
+from aerotri_core.simulation.simulate import SAMPLE, SimOptions, refraction_k, simulate
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -28,6 +29,13 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def main(argv: list[str]) -> int:
+    """``aerotri simulate ARGV…`` in this process."""
+    return aerotri(["simulate", *argv])
+
+
 PLAIN = dict(camera="mm", distortion=False, refraction=False, film_affinity=False, principal_point=False)
 
 

@@ -1,0 +1,92 @@
+"""``aerotri simulate --out DIR [options]``: a synthetic strip or block with its truth.
+
+The options are the fields of :class:`~aerotri_core.simulation.simulate.SimOptions`; an option
+not given keeps the default (or the preset's value).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+
+NAME = "simulate"
+HELP = "make a synthetic strip or block with its truth (see simulate --help)"
+
+# flag, SimOptions field, type, help
+VALUE_OPTIONS = [
+    ("--photos", "n_photos", int, "photos per strip (default 11)"),
+    ("--strips", "n_strips", int, "number of strips (default 1)"),
+    ("--overlap", "overlap", float, "forward overlap, 0.5…0.95 (default 0.60)"),
+    ("--sidelap", "sidelap", float, "overlap between strips (default 0.25)"),
+    ("--noise-um", "noise_um", float, "gaussian image noise, std per coordinate in photo µm (default 0)"),
+    ("--tilt-deg", "tilt_deg", float, "omega, phi and the kappa jitter uniform in ± this (default 1.5)"),
+    ("--relief-m", "relief_m", float, "terrain heights uniform in ground height ± relief/2 (default 60)"),
+    ("--kappa-offset-deg", "kappa_offset_deg", float, "90: photo y along the flight (default 0)"),
+    ("--azimuth-deg", "azimuth_deg", float, "flight azimuth of the first strip from north (default 90)"),
+    ("--lat-deg", "lat_deg", float, "latitude of the start of the first strip (default 40)"),
+    ("--lon-deg", "lon_deg", float, "longitude of the start of the first strip (default -87)"),
+    ("--scale", "scale", float, "photo scale number: flying height above ground = scale × f (default 10000)"),
+    ("--focal-length-mm", "focal_length_mm", float, "focal length (default 152.847)"),
+    ("--n-check", "n_check", int, "control points held out as check points (default 4)"),
+    ("--points-per-model", "points_per_model", int, "ground points per model, approximate (default 15)"),
+    ("--crs", "crs", str, "project CRS: auto (the WGS84 UTM zone of the area) or any CRS pyproj reads"),
+    ("--seed", "seed", int, "random seed (default 1)"),
+    ("--name", "name", str, "[project] name (default: a generated one)"),
+]
+# flag, SimOptions field set to False, help
+OFF_OPTIONS = [
+    ("--no-distortion", "distortion", "no lens distortion in the images"),
+    ("--no-refraction", "refraction", "no atmospheric refraction in the images"),
+    ("--no-affinity", "film_affinity", "no film affinity (film camera)"),
+    ("--no-principal-point", "principal_point", "principal point at the centre of the format"),
+    ("--same-direction", "alternate_directions", "fly every strip the same way (default: alternating)"),
+]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = "Write a synthetic strip or block with its truth."
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--preset", choices=["sample"], help="the bundled demo strip (resources/sample)")
+    for flag, dest, typ, text in VALUE_OPTIONS:
+        p.add_argument(flag, dest=dest, type=typ, help=text)
+    p.add_argument("--camera", choices=["film", "digital", "mm"],
+                   help="film: fiducials, comparator mm; digital: pixels; mm: photo mm (default film)")
+    p.add_argument("--control", help="control layout: ends_middle | every:K | edges | none (default ends_middle)")
+    for flag, dest, text in OFF_OPTIONS:
+        p.add_argument(flag, dest=dest, action="store_const", const=False, help=text)
+    p.add_argument("--evaluate", action="store_true",
+                   help="also solve it with the strip method and the bundle and report the accuracy "
+                        "against the truth (accuracy.json): what a flight plan will give")
+
+
+def options_from_args(args: argparse.Namespace):
+    """The :class:`SimOptions` the arguments ask for."""
+    from ..simulation.simulate import SAMPLE, SimOptions
+
+    given = {dest: getattr(args, dest) for dest in
+             [d for _, d, _, _ in VALUE_OPTIONS] + ["camera", "control"] + [d for _, d, _ in OFF_OPTIONS]}
+    base = SAMPLE if args.preset == "sample" else SimOptions()
+    return replace(base, **{k: v for k, v in given.items() if v is not None})
+
+
+def execute(args: argparse.Namespace) -> int:
+    from ..errors import AerotriError
+    from ..simulation.simulate import simulate
+
+    options = options_from_args(args)
+    try:
+        res = simulate(options, args.out)
+    except AerotriError as exc:  # the simulator's own message, as it has always been printed
+        print(str(exc), file=sys.stderr)
+        return exc.exit_code
+    types = list(res.control_types.values())
+    print(f"simulate: {len(res.photo_ids)} photos in {options.n_strips} strip(s), {len(res.point_ids)} points "
+          f"({types.count('XYZ')} XYZ, {types.count('CHECK')} CHECK), {res.n_image_points} image points, "
+          f"{res.crs} -> {res.out_dir}", file=sys.stderr)
+    if args.evaluate:
+        from ..simulation.planning import summary_lines, write_evaluation
+
+        for line in summary_lines(write_evaluation(args.out)):
+            print(line, file=sys.stderr)
+    return 0
