@@ -1,8 +1,8 @@
-"""The core's importers called from the plugin (no Qt): a typed request → the importers'
-options → the files of ``python -m aerotri_core import odm|dbat|gcpcsv`` (docs/formats.md).
+"""The core's importers called from the plugin (no Qt): the form's request → the core's typed
+request (``OdmImport``, ``DbatImport``, ``GcpCsvImport``) → the files of
+``python -m aerotri_core import odm|dbat|gcpcsv`` (docs/formats.md).
 
-The function is the one behind the command line (``importers.import_project``: ``import_odm``,
-``import_dbat`` or ``import_gcpcsv``, then ``write_project`` / ``write_files``, which write
+The function is the one behind the command line (``formats.import_project``, which writes
 atomically), so the plugin and the command line write the same bytes. Errors are the core's
 :class:`AerotriError` with the core's message; nothing is written before the whole import
 has succeeded.
@@ -10,11 +10,10 @@ has succeeded.
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .aerotri_core.formats import importers
+from .aerotri_core import formats
 
 FORMATS = {"odm": "OpenDroneMap", "dbat": "DBAT / PhotoModeler", "gcpcsv": "GCP CSV"}
 
@@ -59,38 +58,31 @@ class ImportResult:
     project_path: Path | None  # project.toml in out_dir, when there is one
 
 
-def options(request: ImportRequest) -> argparse.Namespace:
-    """The options the command line's parser would make for ``request`` (every attribute the
-    importers read; tests compare the names with the parser's)."""
+def core_request(request: ImportRequest) -> formats.OdmImport | formats.DbatImport | formats.GcpCsvImport:
+    """The core's typed request for ``request`` (the one the command line builds from the same
+    input; tests compare them)."""
     if request.format not in FORMATS:
         raise ValueError(f"unknown import format {request.format!r}")
-    ns = argparse.Namespace(format=request.format, input=request.input_path, out=request.out_dir,
-                            crs=request.crs or None, check=request.check.strip() or None, check_prefix=None,
-                            force=request.force)
+    common = dict(out_dir=Path(request.out_dir), crs=request.crs or None,
+                  check=tuple(t.strip() for t in request.check.split(",") if t.strip()), force=request.force)
     if request.format == "gcpcsv":
-        ns.input_crs = request.input_crs or None
-        return ns
+        return formats.GcpCsvImport(Path(request.input_path), input_crs=request.input_crs or None, **common)
     cam = request.camera
     if cam is None:
         raise ValueError(f"{request.format}: the camera fields are needed")
-    w, h = cam.image_size_px
     pp = (float(cam.principal_point_mm[0]), float(cam.principal_point_mm[1]))
-    ns.focal_mm, ns.pixel_size_mm = float(cam.focal_mm), float(cam.pixel_size_mm)
-    ns.image_size_px = [float(w), float(h)]  # as argparse gives them (type=float)
-    ns.principal_point_mm = None if cam.from_corner else list(pp)
-    ns.principal_point_corner_mm = list(pp) if cam.from_corner else None
-    ns.radial_k = ns.decentering_p = None
-    ns.image_sigma_px = request.image_sigma_px
-    ns.strip = None
-    ns.flying_height_m = ns.ground_height_m = None
-    ns.method = "bundle"
-    ns.name = None
-    ns.refraction = ns.earth_curvature = None  # the format's defaults
+    camera = formats.PixelCamera(float(cam.focal_mm), float(cam.pixel_size_mm),
+                                 (float(cam.image_size_px[0]), float(cam.image_size_px[1])),
+                                 principal_point_mm=None if cam.from_corner else pp,
+                                 principal_point_corner_mm=pp if cam.from_corner else None)
+    block = formats.BlockOptions(image_sigma_px=request.image_sigma_px)  # the format's other defaults
     if request.format == "odm":
-        ns.geo = request.geo_path or None
-    else:
-        ns.image_points = [f"{path}:{float(sigma)!r}" for path, sigma in request.image_points]
-    return ns
+        return formats.OdmImport(Path(request.input_path), geo=Path(request.geo_path) if request.geo_path else None,
+                                 camera=camera, block=block, **common)
+    return formats.DbatImport(Path(request.input_path),
+                              tuple(formats.ImagePointsFile(Path(path), float(sigma))
+                                    for path, sigma in request.image_points),
+                              camera=camera, block=block, **common)
 
 
 def run_import(request: ImportRequest) -> ImportResult:
@@ -99,8 +91,5 @@ def run_import(request: ImportRequest) -> ImportResult:
     :raises AerotriError: the core's message (bad input, a file that exists without ``force``,
         a folder that cannot be written); nothing is then written.
     """
-    ns = options(request)
-    written, notes = importers.import_project(ns)
-    out = Path(ns.out)
-    project_path = out / "project.toml"
-    return ImportResult(ns.format, out, list(written), list(notes), project_path if project_path.is_file() else None)
+    result = formats.import_project(core_request(request))
+    return ImportResult(request.format, result.out_dir, result.written, result.notes, result.project_path)

@@ -108,7 +108,7 @@ def request_from_args(args: argparse.Namespace):
 
 def request_from_argv(argv: list[str]):
     """The request ``aerotri import ARGV…`` makes (the plugin's tests compare theirs with it)."""
-    from .main import build_parser
+    from .commands import build_parser
 
     return request_from_args(build_parser().parse_args(["import", *argv]))
 

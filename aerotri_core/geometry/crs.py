@@ -150,7 +150,11 @@ def epsg_or_proj4(text: str) -> str:
         raise InputError("LOCAL is not a geodetic CRS: it has no EPSG code and no PROJ string")
     c = parse_crs(text, "the project CRS")
     epsg = c.to_epsg()
-    return f"EPSG:{epsg}" if epsg else c.to_proj4()
+    if epsg:
+        return f"EPSG:{epsg}"
+    with warnings.catch_warnings():  # "you will likely lose important projection information": geo.txt wants it
+        warnings.simplefilter("ignore")
+        return c.to_proj4()
 
 
 def urn(text: str) -> str:

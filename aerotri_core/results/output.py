@@ -1,4 +1,4 @@
-"""Writing a Solution: CSV tables, report.json, GeoJSON (CONTRACT §4), atomically.
+"""Writing a Solution: CSV tables, report.json, GeoJSON (docs/format.md §4), atomically.
 
 Every file is first written into a staging folder beside the outputs and then moved into
 place with ``os.replace``; a run that fails before that leaves the previous outputs as
@@ -103,7 +103,7 @@ def write_text_files(out_dir, files: dict[str, str], prefix: str = ".aerotri-sta
 
 
 def write_outputs(solution: Solution, out_dir) -> list[Path]:
-    """Every output of CONTRACT §4 into ``out_dir``, atomically."""
+    """Every output of docs/format.md §4 into ``out_dir``, atomically."""
     with staged(out_dir) as (stage, moved):
         for table, name in CSV_FILES.items():
             _write_csv(stage / name, COLUMNS[table], solution.table(table))

@@ -43,8 +43,8 @@ from aerotri_core.formats.orthority import orthority_exterior_csv, orthority_int
 from aerotri_core.geometry import rotation
 from aerotri_core.geometry.crs import utm_crs_for
 from aerotri_core.geometry.frames import project_origin
-from aerotri_core.project import Camera, CameraKind, read_project
 from aerotri_core.imaging.refine import decentering_mm, radial_distortion_mm
+from aerotri_core.project import Camera, CameraKind, read_project
 from aerotri_core.simulation.simulate import SimOptions, simulate
 from aerotri_core.solution import Solution
 
@@ -292,7 +292,10 @@ def write_geo_txt(path: Path, block) -> None:
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-def import_odm(tmp: Path, gcp: Path, block: BlockOptions = BlockOptions(refraction=False), **request) -> Path:
+NO_REFRACTION = BlockOptions(refraction=False)
+
+
+def import_odm(tmp: Path, gcp: Path, block: BlockOptions = NO_REFRACTION, **request) -> Path:
     out = tmp / f"project_{gcp.stem}"
     result = import_project(OdmImport(gcp, out, CAMERA, block=block, **request))
     assert result.project_path == out / "project.toml"
@@ -744,3 +747,30 @@ def test_cli_import_error_is_one_line_exit_2(tmp_path):
     assert "Traceback" not in proc.stderr
     assert "gcp_list.txt, line 2" in proc.stderr
     assert not (tmp_path / "out" / "project.toml").exists()
+
+
+# ---------------------------------------------------------------------------------------
+# the interface: typed requests, the registry
+
+
+def test_requests_compare_equal_however_they_are_built():
+    a = DbatImport("c.txt", [ImagePointsFile("m.txt", 0.5)], "out", PixelCamera(1.0, 0.01, [10, 20]),
+                   check=["1"], block=BlockOptions(strips=[("A", ["1", "2"])]))
+    b = DbatImport(Path("c.txt"), (ImagePointsFile(Path("m.txt"), 0.5),), Path("out"),
+                   PixelCamera(1.0, 0.01, (10, 20)), check=("1",), block=BlockOptions(strips=(("A", ("1", "2")),)))
+    assert a == b and hash(a) == hash(b)
+    assert isinstance(a.control, Path) and isinstance(a.image_points[0].path, Path)
+    assert a != DbatImport("c.txt", [ImagePointsFile("m.txt", 1.0)], "out", PixelCamera(1.0, 0.01, [10, 20]),
+                           check=["1"], block=BlockOptions(strips=[("A", ["1", "2"])]))
+
+
+def test_the_registry_names_the_formats_of_the_command_line():
+    from aerotri_core.formats import EXPORTERS, IMPORTERS
+    from aerotri_core.formats.base import importer_for
+
+    assert list(IMPORTERS) == ["odm", "dbat", "gcpcsv"] and list(EXPORTERS) == ["orthority", "applanix", "odm-geo"]
+    assert importer_for(OdmImport("g", "o")).name == "odm" and importer_for(GcpCsvImport("g", "o")).name == "gcpcsv"
+    assert IMPORTERS["dbat"].aliases == ("photomodeler",)
+    with pytest.raises(TypeError, match="no importer takes a dict"):
+        import_project({"format": "odm"})
+    assert [e.uses_project for e in EXPORTERS.values()] == [True, False, False]

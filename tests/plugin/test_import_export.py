@@ -57,8 +57,10 @@ def cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
 
 def core_import_message(argv: list[str]) -> str:
     """The core's own message for a bad import (source-tree core, in a subprocess)."""
-    code = ("import sys\nfrom aerotri_core import AerotriError\nfrom aerotri_core.formats.importers import main\n"
-            "try:\n    main(sys.argv[1:])\nexcept AerotriError as e:\n    print(e, end='')\n")
+    code = ("import sys\nfrom aerotri_core import AerotriError\n"
+            "from aerotri_core.cli.import_ import request_from_argv\nfrom aerotri_core.formats import import_project\n"
+            "try:\n    import_project(request_from_argv(sys.argv[1:]))\nexcept AerotriError as e:\n"
+            "    print(e, end='')\n")
     proc = subprocess.run([sys.executable, "-c", code, *argv], cwd=REPO, env=core_env(), capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0 and proc.stdout, proc.stderr
@@ -146,12 +148,12 @@ def odm_block(plugin, tmp_path) -> dict:
 
 
 # ---------------------------------------------------------------------------------------
-# the options the plugin hands the importers are the command line's
+# the request the plugin hands the importers is the command line's
 
 
 def test_import_options_are_the_parsers(plugin, tmp_path):
     importing = plugin_module("importing")
-    parser = plugin_module("aerotri_core.formats.importers")._parser()
+    request_from_argv = plugin_module("aerotri_core.cli.import_").request_from_argv
     camera = importing.CameraFields(123.9392, 0.006, (8858, 12996), (26.577, 38.811), from_corner=True)
     cases = [
         (importing.ImportRequest("dbat", "c.txt", "out", camera, image_points=[("m.txt", 0.5), ("s.txt", 1.0)],
@@ -168,7 +170,7 @@ def test_import_options_are_the_parsers(plugin, tmp_path):
          ["gcpcsv", "gcps.csv", "--input-crs", "EPSG:4326", "--crs", "LOCAL", "--out", "out"]),
     ]
     for request, argv in cases:
-        assert vars(importing.options(request)) == vars(parser.parse_args(argv)), argv
+        assert importing.core_request(request) == request_from_argv(argv), argv
 
 
 # ---------------------------------------------------------------------------------------
