@@ -47,7 +47,7 @@ def test_every_option_of_every_command_has_a_help_text():
     missing = [f"{p}: {'/'.join(a.option_strings) or a.dest}" for p, a in actions
                if not a.help or a.help == argparse.SUPPRESS]
     assert not missing, missing
-    assert len(actions) > 80  # the whole tree was walked (simulate alone has 30 options)
+    assert len(actions) > 80  # the whole tree was walked (110 actions; simulate alone has 28 options)
 
 
 def test_the_walk_finds_an_option_without_help():

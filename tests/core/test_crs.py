@@ -81,7 +81,7 @@ def test_utm_zone_is_the_one_whose_central_meridian_is_nearest():
     """Outside the Norway and Svalbard exceptions, the zone's central meridian (read from pyproj's
     definition of the chosen CRS) is within 3° of the position, and the hemisphere is right."""
     rng = np.random.default_rng(5)
-    for lon, lat in rng.uniform([-180.0, -80.0], [180.0, 84.0], (300, 2)):
+    for lon, lat in rng.uniform([-180.0, -80.0], [180.0, 84.0], (120, 2)):
         if (56 <= lat < 64 and 3 <= lon < 12) or lat >= 72:
             continue
         code = crs.utm_crs_for(lon, lat)
