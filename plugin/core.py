@@ -106,10 +106,11 @@ def read_fiducials_mm(path) -> dict[str, list[float]]:
     return module("project.table_preview").read_fiducials_mm(path)
 
 
-# --- importers (aerotri_core.formats.importers) ---------------------------------------------
-def import_project(options):
-    """``aerotri import``'s work for the options its parser makes: (files written, notes)."""
-    return module("formats.importers").import_project(options)
+# --- importers (aerotri_core.formats) -------------------------------------------------------
+def import_project(request):
+    """``aerotri import``'s work for a typed request (``formats.OdmImport``, ``DbatImport``,
+    ``GcpCsvImport``): an ``ImportResult`` (files written, notes, project path)."""
+    return module("formats").import_project(request)
 
 
 __all__ = ["CORE_MODULE", "CORE_SOURCE", "COLUMNS", "AerotriError", "Cancelled", "InputError", "Solution",

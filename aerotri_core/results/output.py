@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 from ..atomic import remove_stale_staging, staged, write_text_files  # noqa: F401  (re-exported)
+from ..geometry.crs import is_local, urn
 from ..solution import COLUMNS, Solution, cell
 
 CSV_FILES = {"points": "points.csv", "photos": "photos.csv", "models": "models.csv",
@@ -48,8 +49,8 @@ def geojson(solution: Solution, table: str) -> dict:
         feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [r["E"], r["N"], r["H"]]},
                       "properties": props})
     out = {"type": "FeatureCollection", "name": f"{solution.name} {table}", "features": feats}
-    if solution.crs.upper() != "LOCAL":
-        out["crs"] = {"type": "name", "properties": {"name": _crs_urn(solution.crs)}}
+    if not is_local(solution.crs):
+        out["crs"] = {"type": "name", "properties": {"name": urn(solution.crs)}}
     return out
 
 
@@ -58,15 +59,11 @@ def footprints_geojson(solution: Solution) -> dict:
     feats = [{"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [f["ring"]]},
               "properties": {"photo": f["photo"], "strip": f["strip"]}} for f in solution.footprints]
     out = {"type": "FeatureCollection", "name": f"{solution.name} footprints", "features": feats}
-    if solution.crs.upper() != "LOCAL":
-        out["crs"] = {"type": "name", "properties": {"name": _crs_urn(solution.crs)}}
+    if not is_local(solution.crs):
+        out["crs"] = {"type": "name", "properties": {"name": urn(solution.crs)}}
     return out
 
 
-def _crs_urn(crs: str) -> str:
-    if crs.upper().startswith("EPSG:"):
-        return f"urn:ogc:def:crs:EPSG::{crs.split(':', 1)[1]}"
-    return crs
 
 
 def write_outputs(solution: Solution, out_dir) -> list[Path]:

@@ -1,5 +1,5 @@
 """Property: the CLI never prints a traceback, whatever random mutations are made to the sample's
-tables and project file (run and validate, in-process through ``cli.main.main``)."""
+tables and project file (run and validate, in-process through ``cli.main``)."""
 
 import contextlib
 import io
@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from aerotri_core.cli.main import main
+from aerotri_core.cli import main
 
 SAMPLE = Path(__file__).resolve().parents[2] / "resources" / "sample"
 FILES = ["image_points.csv", "control.csv", "fiducials.csv", "project.toml"]

@@ -20,7 +20,7 @@ import pytest
 
 from aerotri_core import run
 from aerotri_core.bundle import snooping
-from aerotri_core.cli.main import main
+from aerotri_core.cli import main
 from aerotri_core.elassal import cantilever
 from aerotri_core.errors import InputError
 from aerotri_core.geometry import rotation
@@ -311,7 +311,7 @@ def test_sigterm_to_a_real_run_exits_143(sample):
             "    return out\n"
             "import aerotri_core.pipeline as pl\n"
             "pl.refine = slow\n"
-            "from aerotri_core.cli.main import main\n"
+            "from aerotri_core.cli import main\n"
             f"sys.exit(main(['run', {str(sample / 'project.toml')!r}, '--out', {str(out)!r}]))\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -374,14 +374,15 @@ def test_an_export_from_a_cut_photos_table_is_refused(sample, tmp_path):
 
 
 def test_a_bad_sigma_suffix_is_not_reported_as_a_missing_file(tmp_path):
-    from aerotri_core.formats.importers import split_file_sigma
+    from aerotri_core.formats.base import ImagePointsFile
+    from aerotri_core.formats.dbat import split_file_sigma
 
     f = tmp_path / "points.txt"
     f.write_text("1 1 1 1\n")
     with pytest.raises(InputError, match=r"the sigma after ':' must be a positive number of pixels, got 'abc'"):
         split_file_sigma(f"{f}:abc")
-    assert split_file_sigma(f"{f}:0.5") == (f, 0.5)
-    assert split_file_sigma(str(f))[0] == f
+    assert split_file_sigma(f"{f}:0.5") == ImagePointsFile(f, 0.5)
+    assert split_file_sigma(str(f)).path == f
 
 
 # -- 7. the first model is a textbook dependent relative orientation ---------------------------

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from aerotri_core.errors import AerotriError, InputError
-from aerotri_core.formats import importers
+from aerotri_core.formats import imported as importers
 from aerotri_core.project import read_project
 from aerotri_core.project.document import load_document, relative_path, with_absolute_paths
 from aerotri_core.project.table_preview import natural_key, photos_in_image_points, read_fiducials_mm
