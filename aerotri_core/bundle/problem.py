@@ -28,7 +28,16 @@ class BundleProblem:
 
     ``obs_*`` are the M image observations (one per measured point per photo), ``ctrl_*``
     the K control points (check points are *not* passed), ``gnss_*``/``imu_*`` optional
-    camera position / attitude observations. A NaN control component is not given.
+    camera position / attitude observations. A NaN control component is not given; a
+    control sigma of 0 holds that coordinate fixed (eliminated from the unknowns, not
+    weighted).
+
+    ``obs_xy_mm`` / ``obs_sigma_mm`` are the refined (ideal) photo coordinates; they give the
+    start values, and the observations when ``image_model`` is None. With an
+    ``image_model`` (``imaging.forward.BlockImageModel``, or anything with its ``predict``
+    and ``image_mm_from_measured_delta``) the bundle observes ``obs_measured`` — the
+    coordinates as measured (px, comparator units or mm), weighted by
+    ``obs_sigma_measured`` in those units — through the forward image chain.
     """
 
     photo_ids: list[str]
@@ -49,6 +58,9 @@ class BundleProblem:
     imu_photo: np.ndarray | None = None
     imu_angles_rad: np.ndarray | None = None
     imu_sigma_rad: np.ndarray | None = None
+    image_model: object | None = None
+    obs_measured: np.ndarray | None = None
+    obs_sigma_measured: np.ndarray | None = None
 
     @property
     def n_photos(self) -> int:
@@ -96,9 +108,24 @@ class BundleProblem:
             raise InputError(f"point {self.point_ids[dup]}: given twice as control")
         cxyz = _float_array(self.ctrl_xyz_m, "ctrl_xyz_m", (k, 3))
         csig = _float_array(self.ctrl_sigma_m, "ctrl_sigma_m", (k, 3))
-        bad = np.flatnonzero((np.isfinite(cxyz) & ~(csig > 0)).any(axis=1))
+        bad = np.flatnonzero((np.isfinite(cxyz) & ~(csig >= 0)).any(axis=1))
         if bad.size:
-            raise InputError(f"control point {self.point_ids[cp[bad[0]]]}: sigma must be positive")
+            raise InputError(f"control point {self.point_ids[cp[bad[0]]]}: sigma must be positive "
+                             "(or 0: held fixed)")
+        meas = msig = None
+        if self.image_model is not None:
+            if self.obs_measured is None or self.obs_sigma_measured is None:
+                raise InputError("bundle: an image_model needs obs_measured and obs_sigma_measured")
+            meas = _float_array(self.obs_measured, "obs_measured", (m, 2))
+            msig = np.asarray(self.obs_sigma_measured, dtype=float)
+            if msig.shape == (m,):
+                msig = np.repeat(msig[:, None], 2, axis=1)
+            msig = _float_array(msig, "obs_sigma_measured", (m, 2))
+            bad = np.flatnonzero(~(np.isfinite(meas).all(axis=1) & (msig > 0).all(axis=1)))
+            if bad.size:
+                i = bad[0]
+                raise InputError(f"photo {self.photo_ids[ph[i]]}, point {self.point_ids[pt[i]]}: measured "
+                                 "coordinates not finite or sigma not positive")
         gph, gxyz, gsig = _optional_obs(self.gnss_photo, self.gnss_xyz_m, self.gnss_sigma_m, n_p, "gnss")
         iph, iang, isig = _optional_obs(self.imu_photo, self.imu_angles_rad, self.imu_sigma_rad, n_p, "imu")
         for label, p_idx, val, s in (("GNSS", gph, gxyz, gsig), ("IMU", iph, iang, isig)):
@@ -110,7 +137,8 @@ class BundleProblem:
             focal_mm=focal, obs_photo=ph, obs_point=pt, obs_xy_mm=xy, obs_sigma_mm=sig, obs_group=grp,
             group_names=names, ctrl_point=cp, ctrl_xyz_m=cxyz, ctrl_sigma_m=csig,
             gnss_photo=gph, gnss_xyz_m=gxyz, gnss_sigma_m=gsig,
-            imu_photo=iph, imu_angles_rad=iang, imu_sigma_rad=isig)
+            imu_photo=iph, imu_angles_rad=iang, imu_sigma_rad=isig,
+            image_model=self.image_model, obs_measured=meas, obs_sigma_measured=msig)
 
 
 @dataclass
@@ -146,7 +174,11 @@ class BundleStart:
 class BundleResult:
     """The adjusted block. Sigmas are a-posteriori (scaled by sigma0); NaN where not estimated.
 
-    Residuals are observed (given) minus computed. ``w`` is Baarda's normalised residual
+    Residuals are observed (given) minus computed. With an image model the image
+    observations are the measurements: ``residual_measured`` in the measured units (px,
+    comparator units, mm) and ``residual_mm`` the same at image scale, in photo axes
+    (through the interior orientation only); without, both are the residuals of the
+    refined coordinates (mm). ``w`` is Baarda's normalised residual
     v / (sigma sqrt(r)) with the a-priori sigma; for an observation that is not active
     (rejected), v / sqrt(sigma^2 + q_computed), the test of an observation left out.
     """
@@ -186,6 +218,8 @@ class BundleResult:
     total_iterations: int = 0
     n_observations: int = 0
     n_unknowns: int = 0
+    residual_measured: np.ndarray | None = None
+    ctrl_fixed: np.ndarray | None = None  # (K, 3) control coordinates held fixed (sigma 0)
 
 
 # --------------------------------------------------------------------------------------

@@ -2,12 +2,18 @@
 
 Unknowns: per photo the projection centre C (m) and omega, phi, kappa (rad) of
 A = R_image_from_object (``rotation.matrix``); per point its local-frame coordinates X (m).
-Observations: refined photo coordinates (mm, principal point origin, x right, y up)
+Observations: the image coordinates as measured (px, comparator units or mm), predicted by
+the collinearity equations
 
-    x = -f (A (X - C))_x / (A (X - C))_z,      y = -f (A (X - C))_y / (A (X - C))_z,
+    x = -f (A (X - C))_x / (A (X - C))_z,      y = -f (A (X - C))_y / (A (X - C))_z
 
-weighted control coordinates (any of X, Y, Z), and optionally camera positions (GNSS) and
-attitudes (IMU). Gauss-Newton with Levenberg-Marquardt damping when a step would increase
+(ideal photo mm) followed by the forward image model of the photo (refraction, earth
+curvature, lens distortion, principal point, interior orientation:
+``imaging.forward.BlockImageModel``), weighted by their sigma in the measured units; without
+an image model, the refined photo coordinates (mm, principal point origin, x right, y up)
+themselves. Further: weighted control coordinates (any of X, Y, Z; sigma 0 holds a
+coordinate fixed: it is eliminated from the unknowns), and optionally camera positions
+(GNSS) and attitudes (IMU). Gauss-Newton with Levenberg-Marquardt damping when a step would increase
 the cost; analytic Jacobians, vectorised over observations; sparse normal equations
 reduced to the photo parameters by the Schur complement (3x3 point blocks inverted all at
 once). The reduced camera system is factored as a band (photos reordered to a small
@@ -145,14 +151,23 @@ class _Model:
         self.plan_xy = np.nan_to_num(start_points_m[:, :2])
         self.n_p, self.n_n = prob.n_photos, prob.n_points
         self.ph, self.pt = prob.obs_photo, prob.obs_point
-        self.sig = prob.obs_sigma_mm
+        self.chain = prob.image_model
+        if self.chain is not None:  # the measurements as measured, through the image model
+            self.obs, self.sig = prob.obs_measured, prob.obs_sigma_measured
+        else:
+            self.obs, self.sig = prob.obs_xy_mm, prob.obs_sigma_mm
         self.cp = prob.ctrl_point
         self.cgiven = np.isfinite(prob.ctrl_xyz_m)
+        # control coordinates with sigma 0 are held fixed: not unknowns, not observations
+        self.cfixed = self.cgiven & (prob.ctrl_sigma_m == 0)
+        self.fixed = np.zeros((self.n_n, 3), bool)
+        self.fixed[self.cp] = self.cfixed
+        self.any_fixed = bool(self.cfixed.any())
         self.ggiven = np.isfinite(prob.gnss_xyz_m)
         self.igiven = np.isfinite(prob.imu_angles_rad)
         m = len(self.ph)
         self.obs_on = np.ones(m, bool)  # False once rejected
-        self.ctrl_on = self.cgiven.copy()
+        self.ctrl_on = self.cgiven & ~self.cfixed  # weighted control, False once rejected
         self.point_excluded = np.zeros(self.n_n, bool)
         self.warnings: list[str] = []
         u_rows = 6 * np.arange(self.n_p)[:, None, None] + np.arange(6)[None, :, None]
@@ -171,7 +186,7 @@ class _Model:
             pairs = np.unique(self.pt[on] * self.n_p + self.ph[on])
             n_rays = np.bincount(pairs // self.n_p, minlength=self.n_n)
             n_ctrl = np.zeros(self.n_n, int)
-            ctrl_on = self.ctrl_on & ~self.point_excluded[self.cp][:, None]
+            ctrl_on = (self.ctrl_on | self.cfixed) & ~self.point_excluded[self.cp][:, None]
             n_ctrl[self.cp] = ctrl_on.sum(axis=1)
             ok = (n_rays >= 2) | ((n_rays == 1) & (n_ctrl >= 1))
             observed = np.zeros(self.n_n, bool)
@@ -209,7 +224,8 @@ class _Model:
         self.w_rows = np.broadcast_to(rows, (len(ph), 6, 3)).ravel()
         self.w_cols = np.broadcast_to(cols, (len(ph), 6, 3)).ravel()
         self.n_obs = (2 * len(self.ia) + int(self.ka.sum()) + int(self.ga.sum()) + int(self.imua.sum()))
-        self.n_unknowns = 6 * self.n_p + 3 * int(self.point_on.sum())
+        self.n_unknowns = 6 * self.n_p + 3 * int(self.point_on.sum()) - int(self.fixed[self.point_on].sum())
+        self.fixed_on = self.fixed & self.point_on[:, None]
 
     def check_geometry(self) -> None:
         """Photos with too few observations and datum defects: SolutionError."""
@@ -231,7 +247,7 @@ class _Model:
 
     def _check_datum(self) -> None:
         p = self.p
-        ka = self.ka
+        ka = self.ka | (self.cfixed & self.point_on[self.cp][:, None])
         cx = p.ctrl_xyz_m
         full = ka.all(axis=1)
         has_xy = ka[:, 0] & ka[:, 1]
@@ -260,12 +276,20 @@ class _Model:
 
     # ---- residuals and cost --------------------------------------------------------
 
+    def predicted(self, s: _State, idx: np.ndarray):
+        """Computed image observations ``idx`` (measured units with an image model) and depths."""
+        xy, depth, _, _ = collinearity(self.p.focal_mm, s.c, s.ang, s.x, self.ph[idx], self.pt[idx],
+                                       jacobian=False)
+        if self.chain is not None:
+            with np.errstate(invalid="ignore", over="ignore"):
+                xy, _ = self.chain.predict(xy, self.ph[idx], jacobian=False)
+        return xy, depth
+
     def residuals(self, s: _State, idx: np.ndarray | None = None):
         """Whitened residuals (observed - computed) / sigma of image observations ``idx``."""
         idx = self.ia if idx is None else idx
-        xy, depth, _, _ = collinearity(self.p.focal_mm, s.c, s.ang, s.x, self.ph[idx], self.pt[idx],
-                                       jacobian=False)
-        return (self.p.obs_xy_mm[idx] - xy) / self.sig[idx], depth
+        xy, depth = self.predicted(s, idx)
+        return (self.obs[idx] - xy) / self.sig[idx], depth
 
     def ctrl_residual(self, s: _State) -> np.ndarray:
         """Given - computed, (K,3) metres (NaN where not given)."""
@@ -298,8 +322,15 @@ class _Model:
         """Whitened residuals and Jacobians of image observations ``idx`` (default active)."""
         idx = self.ia if idx is None else idx
         xy, depth, jc, jp = collinearity(self.p.focal_mm, s.c, s.ang, s.x, self.ph[idx], self.pt[idx])
+        if self.chain is not None:  # through the image model: d measured / d ideal (2×2 each)
+            with np.errstate(invalid="ignore", over="ignore"):
+                xy, jm = self.chain.predict(xy, self.ph[idx])
+            jc = jm @ jc
+            jp = jm @ jp
+        if self.any_fixed:  # fixed control coordinates are not unknowns
+            jp = jp * ~self.fixed[self.pt[idx]][:, None, :]
         sig = self.sig[idx]
-        r = (self.p.obs_xy_mm[idx] - xy) / sig
+        r = (self.obs[idx] - xy) / sig
         jc = jc / sig[:, :, None]
         jp = jp / sig[:, :, None]
         return r, jc, jp, depth
@@ -339,6 +370,9 @@ class _Model:
             u.reshape(n_p, 36)[:, :] += np.bincount(i * 36 + 7 * (cc + off), 1 / sg**2,
                                                     n_p * 36).reshape(n_p, 36)
             bc += np.bincount(i * 6 + cc + off, res[gg, cc] / sg**2, n_p * 6).reshape(n_p, 6)
+        if self.any_fixed:
+            jj, cc = np.nonzero(self.fixed_on)
+            v[jj, cc, cc] += 1.0  # their rows and columns are zero: an identity, a zero step
         off_pts = ~self.point_on
         v[off_pts] = _EYE3
         bp[off_pts] = 0.0
@@ -576,6 +610,10 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
                                 f"intersect in front of the photos); {bad.size} such points")
         model.plan_xy = np.nan_to_num(x0[:, :2])
     model.check_geometry()
+    x0 = np.array(x0, dtype=float)
+    if model.any_fixed:  # fixed coordinates start (and stay) at their given values
+        kk, cc = np.nonzero(model.cfixed)
+        x0[prob.ctrl_point[kk], cc] = prob.ctrl_xyz_m[kk, cc]
     state = _State(c0.copy(), a0.copy(), np.where(np.isfinite(x0), x0, 0.0))
     crit = stats.critical_value(opt.alpha)
     timings: list[float] = []
@@ -677,6 +715,12 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
     cof = stats.observation_cofactors(inv, red.vinv, lin.wb, model.ph[model.ia], model.pt[model.ia],
                                       model.ph[every], model.pt[every], jc_all, jp_all,
                                       np.isin(every, model.ia), n_p, n_n)
+    if model.any_fixed:  # a fixed coordinate has no variance (its identity block is not one)
+        q_point = cof.q_point.copy()
+        jj, cc = np.nonzero(model.fixed_on)
+        q_point[jj, cc, :] = 0.0
+        q_point[jj, :, cc] = 0.0
+        cof.q_point = q_point
     m = len(model.ph)
     q_img = np.full((m, 2), np.nan)
     q_img[every] = cof.q_obs
@@ -734,10 +778,13 @@ def _result(model: _Model, state: _State, iterations: int, total_it: int, cost: 
         warnings.append(f"no redundancy ({redundancy}): sigma0 and precisions cannot be estimated")
     points = np.where(model.point_on[:, None], state.x, np.nan)
     every = np.flatnonzero(model.point_on[model.pt])
-    xy, _, _, _ = collinearity(p.focal_mm, state.c, state.ang, state.x, model.ph[every], model.pt[every],
-                               jacobian=False)
-    residual = np.full((m, 2), np.nan)
-    residual[every] = p.obs_xy_mm[every] - xy
+    xy, _ = model.predicted(state, every)
+    residual_measured = np.full((m, 2), np.nan)
+    residual_measured[every] = model.obs[every] - xy
+    residual = residual_measured.copy()
+    if model.chain is not None:  # at image scale, in photo axes
+        residual[every] = model.chain.image_mm_from_measured_delta(residual_measured[every], model.obs[every],
+                                                                   model.ph[every])
     active = np.zeros(m, bool)
     active[model.ia] = True
     ctrl_res = np.where(model.point_on[model.cp][:, None], model.ctrl_residual(state), np.nan)
@@ -754,9 +801,12 @@ def _result(model: _Model, state: _State, iterations: int, total_it: int, cost: 
         gnss_w, imu_w = tests["gnss_w"], tests["imu_w"]
         warnings += stats.correlation_warnings(photo_cov, point_cov, p.photo_ids, p.point_ids,
                                                model.point_on, opt.correlation_warning)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ctrl_w_res = np.where(model.ka, model.ctrl_residual(state) / np.where(model.ka, p.ctrl_sigma_m, 1.0),
+                                  np.nan)
         groups = stats.variance_components(
             tests["res_w"], r_img, active, p.obs_group, p.group_names,
-            ctrl=(model.ctrl_residual(state) / p.ctrl_sigma_m, r_ctrl, model.ka),
+            ctrl=(ctrl_w_res, r_ctrl, model.ka),
             gnss=(gnss_res / p.gnss_sigma_m, tests["r_gnss"], model.ga) if len(p.gnss_photo) else None,
             imu=(imu_res / p.imu_sigma_rad, tests["r_imu"], model.imua) if len(p.imu_photo) else None)
     else:
@@ -773,7 +823,7 @@ def _result(model: _Model, state: _State, iterations: int, total_it: int, cost: 
     with np.errstate(invalid="ignore"):
         blunder = (np.abs(np.nan_to_num(w_img)) > crit).any(axis=1) & model.point_on[model.pt]
         blunder |= rejected_img
-        ctrl_blunder = (np.abs(np.nan_to_num(w_ctrl)) > crit) | (model.cgiven & ~model.ctrl_on)
+        ctrl_blunder = (np.abs(np.nan_to_num(w_ctrl)) > crit) | (model.cgiven & ~model.cfixed & ~model.ctrl_on)
     return BundleResult(
         photo_xyz_m=state.c, photo_angles_rad=_wrap(state.ang), points_m=points,
         sigma_photo=sigma_photo, sigma_points=sigma_points, sigma0=sigma0, redundancy=int(redundancy),
@@ -783,7 +833,8 @@ def _result(model: _Model, state: _State, iterations: int, total_it: int, cost: 
         gnss_residual_m=gnss_res, gnss_w=gnss_w, imu_residual_rad=imu_res, imu_w=imu_w,
         photo_cov=photo_cov, point_cov=point_cov, critical_w=crit, rejections=rejections,
         variance_components=groups, warnings=warnings, timings_s=timings, covariance_s=cov_s,
-        total_iterations=total_it, n_observations=model.n_obs, n_unknowns=model.n_unknowns)
+        total_iterations=total_it, n_observations=model.n_obs, n_unknowns=model.n_unknowns,
+        residual_measured=residual_measured, ctrl_fixed=model.cfixed.copy())
 
 
 # --------------------------------------------------------------------------------------

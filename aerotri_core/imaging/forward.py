@@ -13,7 +13,14 @@ Physical (forward) order, ideal → measured (docs/CONVENTIONS.md):
 ``ideal_from_measured`` is the refinement of the paper's step 2 (each correction inverted
 by fixed-point iteration); ``measured_from_ideal`` is the prediction of a measurement that
 the bundle's observation equations, the comparator's point prediction and the orthophoto
-use. One record (``ImageModel``) holds every parameter of the chain for a photo.
+use. One record (``ImageModel``) holds every parameter of the chain for a photo;
+``ImageModel.jacobian`` gives the prediction with its analytic derivative
+d measured / d ideal (2×2 per point), the product of each stage's derivative.
+
+``BlockImageModel`` is the same chain for the observations of many photos at once
+(vectorised over observations; a loop over the cameras for the lens and over the photos
+with a projective interior orientation only): the bundle's observation equations in the
+measured space.
 """
 
 from __future__ import annotations
@@ -28,11 +35,14 @@ from .refine import (
     InteriorOrientation,
     _invert_lens,
     _invert_radial,
+    _table_spline,
     decentering_mm,
     io_transform,
     radial_distortion_mm,
     refraction_k,
 )
+
+MEASURED_UNITS = {CameraKind.FILM: "comparator", CameraKind.DIGITAL: "px", CameraKind.PHOTO_MM: "mm"}
 
 
 @dataclass(frozen=True)
@@ -106,6 +116,213 @@ class ImageModel:
         if self.refraction_k:
             xy = _invert_radial(xy, lambda r, k=self.refraction_k: k * (r + r**3 / (f * f)))
         return xy
+
+    # --- derivatives -------------------------------------------------------------------
+
+    @property
+    def unit(self) -> str:
+        """The unit of the measurements: "px", "comparator" (film) or "mm"."""
+        return MEASURED_UNITS[self.camera.kind]
+
+    def jacobian(self, xy_ideal_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The predicted measurement (n, 2) and d measured / d ideal (n, 2, 2), analytic.
+
+        The chain rule over the stages of ``measured_from_ideal``: refraction, earth
+        curvature, lens (radial, decentering), principal point (identity), inverse interior
+        orientation.
+        """
+        xy = np.asarray(xy_ideal_mm, dtype=float).reshape(-1, 2)
+        n = len(xy)
+        f = np.full(n, self.camera.focal_length_mm)
+        xy, j = atmosphere_jacobian(xy, np.full(n, self.refraction_k), np.full(n, self.curvature_c), f)
+        xy, jl = lens_jacobian(self.camera, xy)
+        j = jl @ j
+        xy = xy + self.camera.principal_point_mm
+        if self.camera.kind == CameraKind.FILM and self.io.model == "projective":
+            measured = _inverse_interior(self.io, xy)
+            jio = _projective_inverse_jacobian(self.io, measured)
+        else:
+            a, t = linear_interior(self)
+            measured = xy @ a.T + t
+            jio = np.broadcast_to(a, (n, 2, 2))
+        return measured, jio @ j
+
+    def image_mm_from_measured_delta(self, dxy: np.ndarray, xy_measured: np.ndarray) -> np.ndarray:
+        """A small difference of measurements (n, 2) at xy_measured → mm in photo axes (x right,
+        y up) at image scale: through the interior orientation only (no distortion)."""
+        dxy = np.asarray(dxy, dtype=float).reshape(-1, 2)
+        if self.camera.kind == CameraKind.FILM and self.io.model == "projective":
+            jio = _projective_inverse_jacobian(self.io, np.asarray(xy_measured, float).reshape(-1, 2))
+            return np.linalg.solve(jio, dxy[:, :, None])[:, :, 0]
+        a, _ = linear_interior(self)
+        return dxy @ np.linalg.inv(a).T
+
+
+def atmosphere_jacobian(xy: np.ndarray, k: np.ndarray, c: np.ndarray, f: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Refraction dr = K (r + r³/f²) then earth curvature dr = −c r³, per point (k, c, f (n,)):
+    the displaced xy and its derivative (n, 2, 2)."""
+    n = len(xy)
+    j = np.broadcast_to(np.eye(2), (n, 2, 2)).copy()
+    if np.any(k):
+        r2 = np.sum(xy * xy, axis=1)
+        g = k / (f * f)
+        s = 1.0 + k + g * r2  # xy' = xy (1 + K (1 + r²/f²))
+        j = s[:, None, None] * j + (2 * g)[:, None, None] * xy[:, :, None] * xy[:, None, :]
+        xy = xy * s[:, None]
+    if np.any(c):
+        r2 = np.sum(xy * xy, axis=1)
+        s = 1.0 - c * r2  # xy'' = xy' (1 − c r'²)
+        jc = s[:, None, None] * np.eye(2) - (2 * c)[:, None, None] * xy[:, :, None] * xy[:, None, :]
+        j = jc @ j
+        xy = xy * s[:, None]
+    return xy, j
+
+
+def lens_jacobian(camera: Camera, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lens distortion at ideal positions xy (n, 2): the distorted xy and d distorted / d ideal.
+
+    Radial: xy (1 + ρ(r)) with ρ = dr / r, derivative (1 + ρ) I + (ρ'(r) / r) xy xyᵀ;
+    decentering (Brown–Conrady) differentiated term by term.
+    """
+    n = len(xy)
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    if camera.radial_k is not None:
+        k = np.zeros(4)
+        k[: len(camera.radial_k)] = camera.radial_k
+        rho = k[0] + r2 * (k[1] + r2 * (k[2] + r2 * k[3]))  # dr/r = k0 + k1 r² + k2 r⁴ + k3 r⁶
+        g = 2 * k[1] + r2 * (4 * k[2] + r2 * 6 * k[3])  # (dρ/dr) / r
+    elif camera.radial_radius_mm is not None:
+        spline = _table_spline(camera)
+        r = np.sqrt(r2)
+        d = spline(r) / 1000.0
+        dd = spline(r, 1) / 1000.0
+        ok = r > 1e-6
+        rs = np.where(ok, r, 1.0)
+        rho = np.where(ok, d / rs, dd)
+        g = np.where(ok, (dd * rs - d) / rs**3, 0.0)
+    else:
+        rho = np.zeros(n)
+        g = np.zeros(n)
+    j = (1.0 + rho)[:, None, None] * np.eye(2) + g[:, None, None] * xy[:, :, None] * xy[:, None, :]
+    out = xy * (1.0 + rho)[:, None]
+    if camera.decentering_p is not None:
+        p1, p2 = camera.decentering_p
+        out = out + decentering_mm(camera, xy)
+        j[:, 0, 0] += 6 * p1 * x + 2 * p2 * y  # dx = p1 (r² + 2x²) + 2 p2 x y
+        j[:, 0, 1] += 2 * p1 * y + 2 * p2 * x
+        j[:, 1, 0] += 2 * p2 * x + 2 * p1 * y  # dy = p2 (r² + 2y²) + 2 p1 x y
+        j[:, 1, 1] += 6 * p2 * y + 2 * p1 * x
+    return out, j
+
+
+def linear_interior(model: ImageModel) -> tuple[np.ndarray, np.ndarray]:
+    """measured = A · fiducial_mm + t for every interior orientation but the projective."""
+    cam = model.camera
+    if cam.kind == CameraKind.DIGITAL:
+        s = cam.pixel_size_mm
+        w, h = cam.image_size_px
+        return np.array([[1.0 / s, 0.0], [0.0, -1.0 / s]]), np.array([w / 2, h / 2])
+    if cam.kind == CameraKind.PHOTO_MM:
+        return np.eye(2), np.zeros(2)
+    io = model.io
+    zero = io_transform(io.params, io.model, np.zeros((1, 2)))[0]
+    ex = io_transform(io.params, io.model, np.array([[1.0, 0.0]]))[0] - zero
+    ey = io_transform(io.params, io.model, np.array([[0.0, 1.0]]))[0] - zero
+    a = np.linalg.inv(np.column_stack([ex, ey])) * io.scale
+    return a, io.centre - a @ zero
+
+
+def _projective_inverse_jacobian(io: InteriorOrientation, measured: np.ndarray) -> np.ndarray:
+    """d comparator / d fiducial mm (n, 2, 2) of a projective interior orientation at ``measured``."""
+    u = (measured - io.centre) / io.scale
+    a1, a2, a3, b1, b2, b3, c1, c2 = io.params
+    w = c1 * u[:, 0] + c2 * u[:, 1] + 1.0
+    fx = (a1 * u[:, 0] + a2 * u[:, 1] + a3) / w
+    fy = (b1 * u[:, 0] + b2 * u[:, 1] + b3) / w
+    j = np.empty((len(u), 2, 2))  # d fiducial / d u
+    j[:, 0, 0] = (a1 - fx * c1) / w
+    j[:, 0, 1] = (a2 - fx * c2) / w
+    j[:, 1, 0] = (b1 - fy * c1) / w
+    j[:, 1, 1] = (b2 - fy * c2) / w
+    return np.linalg.inv(j) * io.scale
+
+
+class BlockImageModel:
+    """The image models of many photos, applied to observations of any of them at once.
+
+    ``models[p]`` is the ``ImageModel`` of photo index p. ``predict(xy, photo)`` maps ideal
+    photo mm of observations on photos ``photo`` (indices) to predicted measurements and,
+    with ``jacobian``, d measured / d ideal (n, 2, 2). Vectorised over the observations.
+    """
+
+    def __init__(self, models: list[ImageModel]):
+        self.models = list(models)
+        n = len(self.models)
+        self.k = np.array([m.refraction_k for m in self.models], dtype=float)
+        self.c = np.array([m.curvature_c for m in self.models], dtype=float)
+        self.f = np.array([m.camera.focal_length_mm for m in self.models], dtype=float)
+        self.pp = np.array([m.camera.principal_point_mm for m in self.models], dtype=float).reshape(n, 2)
+        cams: dict[int, int] = {}
+        self.cameras: list[Camera] = []
+        self.camera_index = np.zeros(n, dtype=np.int64)
+        for i, m in enumerate(self.models):
+            key = id(m.camera)
+            if key not in cams:
+                cams[key] = len(self.cameras)
+                self.cameras.append(m.camera)
+            self.camera_index[i] = cams[key]
+        self.lens = [c.radial_k is not None or c.radial_radius_mm is not None or c.decentering_p is not None
+                     for c in self.cameras]
+        self.projective = np.array([m.camera.kind == CameraKind.FILM and m.io.model == "projective"
+                                    for m in self.models], dtype=bool)
+        self.a = np.tile(np.eye(2), (n, 1, 1))
+        self.t = np.zeros((n, 2))
+        for i, m in enumerate(self.models):
+            if not self.projective[i]:
+                self.a[i], self.t[i] = linear_interior(m)
+        self.a_inv = np.linalg.inv(self.a)
+        self.units = [m.unit for m in self.models]
+
+    def predict(self, xy_ideal_mm: np.ndarray, photo: np.ndarray, jacobian: bool = True):
+        """(measured (n, 2), d measured / d ideal (n, 2, 2) or None) of observations on ``photo``."""
+        xy = np.array(xy_ideal_mm, dtype=float, copy=True).reshape(-1, 2)
+        photo = np.asarray(photo, dtype=np.int64)
+        xy, j = atmosphere_jacobian(xy, self.k[photo], self.c[photo], self.f[photo])
+        cam = self.camera_index[photo]
+        for ci, cam_obj in enumerate(self.cameras):
+            if not self.lens[ci]:
+                continue
+            sel = np.flatnonzero(cam == ci) if len(self.cameras) > 1 else slice(None)
+            xs, jl = lens_jacobian(cam_obj, xy[sel])
+            xy[sel] = xs
+            j[sel] = jl @ j[sel]
+        xy = xy + self.pp[photo]
+        a = self.a[photo]
+        measured = np.einsum("nij,nj->ni", a, xy) + self.t[photo]
+        jio = a
+        if self.projective.any():
+            jio = a.copy()
+            for p in np.unique(photo[self.projective[photo]]):
+                sel = np.flatnonzero(photo == p)
+                m = self.models[p]
+                measured[sel] = _inverse_interior(m.io, xy[sel])
+                jio[sel] = _projective_inverse_jacobian(m.io, measured[sel])
+        if not jacobian:
+            return measured, None
+        return measured, jio @ j
+
+    def image_mm_from_measured_delta(self, dxy: np.ndarray, xy_measured: np.ndarray, photo: np.ndarray
+                                     ) -> np.ndarray:
+        """Differences of measurements (n, 2) → mm in photo axes at image scale (interior
+        orientation only): residuals "at image scale"."""
+        photo = np.asarray(photo, dtype=np.int64)
+        out = np.einsum("nij,nj->ni", self.a_inv[photo], np.asarray(dxy, float).reshape(-1, 2))
+        for p in np.unique(photo[self.projective[photo]]) if self.projective.any() else []:
+            sel = np.flatnonzero(photo == p)
+            out[sel] = self.models[p].image_mm_from_measured_delta(dxy[sel], xy_measured[sel])
+        return out
 
 
 def _inverse_interior(io: InteriorOrientation, xy_mm: np.ndarray) -> np.ndarray:
