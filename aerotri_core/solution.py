@@ -23,7 +23,11 @@ MODEL_COLUMNS = [
     "left", "right", "n_points", "iterations", "by", "bz",
     "omega_deg", "phi_deg", "kappa_deg", "rms_parallax_um", "scale_discrepancy_m", "strip",
 ]
-RESIDUAL_COLUMNS = ["photo", "point", "vx_um", "vy_um", "w_x", "w_y", "redundancy", "blunder", "x_mm", "y_mm"]
+# vx_um, vy_um: the bundle's residuals of the measurements at image scale (µm, photo axes; the
+# strip method's: of the refined coordinates); vx_meas, vy_meas: in the measured units (meas_unit:
+# px, comparator, mm)
+RESIDUAL_COLUMNS = ["photo", "point", "vx_um", "vy_um", "w_x", "w_y", "redundancy", "blunder", "x_mm", "y_mm",
+                    "vx_meas", "vy_meas", "meas_unit"]
 
 COLUMNS = {
     "points": POINT_COLUMNS,

@@ -2,8 +2,10 @@
 
 The bundle starts from the strip method's exterior orientation and points where those
 exist; photos or points it did not place are started by resection and intersection
-(``initial``). GNSS camera positions and IMU attitudes from the photos file become
-weighted observations.
+(``initial``). It observes the image coordinates as measured, through each photo's forward
+image model (``imaging.forward``), weighted by their sigma in the measured units; the
+refined coordinates give the start values. GNSS camera positions and IMU attitudes from the
+photos file become weighted observations.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import numpy as np
 
 from . import initial
 from ..geometry import rotation
+from ..imaging.forward import BlockImageModel, image_model
+from ..imaging.refine import measurement_unit_mm
 from .problem import BundleOptions, BundleProblem, BundleStart
 from .solver import adjust
 from ..errors import SolutionError
@@ -53,7 +57,18 @@ def problem_from(project, refined, control, frame) -> BundleProblem:
         ctrl_sigma_m=control.sigma[ctrl_rows].reshape(-1, 3),
     )
     _add_gnss_imu(prob, project, frame)
+    _add_image_model(prob, project, refined, rows)
     return prob, rows
+
+
+def _add_image_model(prob: BundleProblem, project, refined, rows: np.ndarray) -> None:
+    """The measurements as measured, their sigma in the measured units, and the image models."""
+    ios = {io.photo: io for io in refined.interior}
+    models = [image_model(project, p, ios.get(p)) for p in prob.photo_ids]
+    unit_mm = np.array([measurement_unit_mm(project, p, ios.get(p)) for p in prob.photo_ids])
+    prob.image_model = BlockImageModel(models)
+    prob.obs_measured = project.image_points.xy[rows]
+    prob.obs_sigma_measured = refined.sigma_mm[rows] / unit_mm[prob.obs_photo]
 
 
 def _add_gnss_imu(prob: BundleProblem, project, frame) -> None:
@@ -144,6 +159,8 @@ def run_bundle(project, refined, control, ground, frame, prog):
     )
     ip = project.image_points
     residual_rows = []
+    units = prob.image_model.units if prob.image_model is not None else ["mm"] * len(prob.photo_ids)
+    v_meas = res.residual_measured if res.residual_measured is not None else res.residual_mm
     for k, r in enumerate(rows):
         flag = "rejected" if not res.active[k] else ("yes" if res.blunder[k] else "")
         residual_rows.append({
@@ -152,6 +169,8 @@ def run_bundle(project, refined, control, ground, frame, prog):
             "w_x": float(res.w[k, 0]), "w_y": float(res.w[k, 1]),
             "redundancy": float(np.mean(res.redundancy_number[k])), "blunder": flag,
             "x_mm": float(refined.xy_mm[r, 0]), "y_mm": float(refined.xy_mm[r, 1]),
+            "vx_meas": float(v_meas[k, 0]), "vy_meas": float(v_meas[k, 1]),
+            "meas_unit": units[prob.obs_photo[k]],
         })
     ctrl_ids = [prob.point_ids[i] for i in prob.ctrl_point]
     stats = Adjustment(

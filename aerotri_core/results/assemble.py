@@ -8,6 +8,7 @@ import numpy as np
 
 from .._version import __version__
 from ..geometry import rotation
+from ..imaging.forward import image_model
 from ..imaging.refine import Refined
 from ..project import CameraKind, Project
 from ..records import AbsoluteSummary, Adjustment, ControlLocal, Ground
@@ -190,11 +191,32 @@ def _image_residuals(project, refined, ground, residuals) -> list[dict]:
     ip = project.image_points
     if residuals is None:
         rows, v = reprojection_residuals_mm(project, refined, ground)
+        v_meas, units = _measured_residuals(project, refined, rows, v)
         return [{"photo": str(ip.photo[r]), "point": str(ip.point[r]),
                  "vx_um": float(v[k, 0] * 1000), "vy_um": float(v[k, 1] * 1000),
                  "w_x": NAN, "w_y": NAN, "redundancy": NAN, "blunder": "",
-                 "x_mm": float(refined.xy_mm[r, 0]), "y_mm": float(refined.xy_mm[r, 1])} for k, r in enumerate(rows)]
+                 "x_mm": float(refined.xy_mm[r, 0]), "y_mm": float(refined.xy_mm[r, 1]),
+                 "vx_meas": float(v_meas[k, 0]), "vy_meas": float(v_meas[k, 1]), "meas_unit": units[k]}
+                for k, r in enumerate(rows)]
     return residuals
+
+
+def _measured_residuals(project: Project, refined: Refined, rows: np.ndarray, v_mm: np.ndarray):
+    """Reprojection residuals of the measurements (measured units): measured − the forward image
+    model of the computed ideal coordinates (refined − v)."""
+    ip = project.image_points
+    ios = {io.photo: io for io in refined.interior}
+    out = np.full((len(rows), 2), NAN)
+    units = [""] * len(rows)
+    photos = ip.photo[rows]
+    for photo in np.unique(photos):
+        k = np.flatnonzero(photos == photo)
+        model = image_model(project, str(photo), ios.get(str(photo)))
+        computed = refined.xy_mm[rows[k]] - v_mm[k]
+        out[k] = ip.xy[rows[k]] - model.measured_from_ideal(computed)
+        for i in k:
+            units[i] = model.unit
+    return out, units
 
 
 def reprojection_residuals_mm(project: Project, refined: Refined, ground: Ground) -> tuple[np.ndarray, np.ndarray]:
