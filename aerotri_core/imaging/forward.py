@@ -25,6 +25,7 @@ measured space.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -283,35 +284,96 @@ class BlockImageModel:
             if not self.projective[i]:
                 self.a[i], self.t[i] = linear_interior(m)
         self.a_inv = np.linalg.inv(self.a)
+        # 1-D per-photo arrays: gathering these is cheaper than gathering (n, 2, 2) blocks
+        self._a = tuple(np.ascontiguousarray(self.a[:, i, j]) for i in range(2) for j in range(2))
+        self._t = (np.ascontiguousarray(self.t[:, 0]), np.ascontiguousarray(self.t[:, 1]))
+        self._pp = (np.ascontiguousarray(self.pp[:, 0]), np.ascontiguousarray(self.pp[:, 1]))
+        self._uniform_a = bool(np.all(self.a == self.a[:1]) and np.all(self.t == self.t[:1])) if n else True
+        self._uniform_pp = bool(np.all(self.pp == self.pp[:1])) if n else True
         self.units = [m.unit for m in self.models]
 
     def predict(self, xy_ideal_mm: np.ndarray, photo: np.ndarray, jacobian: bool = True):
-        """(measured (n, 2), d measured / d ideal (n, 2, 2) or None) of observations on ``photo``."""
-        xy = np.array(xy_ideal_mm, dtype=float, copy=True).reshape(-1, 2)
+        """(measured (n, 2), d measured / d ideal (n, 2, 2) or None) of observations on ``photo``.
+
+        Component-wise (x, y and the four entries of the derivative as separate arrays): the
+        same chain as ``ImageModel.jacobian``, several times faster than (n, 2, 2) products.
+        """
+        xy_in = np.asarray(xy_ideal_mm, dtype=float).reshape(-1, 2)
         photo = np.asarray(photo, dtype=np.int64)
-        xy, j = atmosphere_jacobian(xy, self.k[photo], self.c[photo], self.f[photo])
-        cam = self.camera_index[photo]
+        x, y = xy_in[:, 0].copy(), xy_in[:, 1].copy()
+        j = None  # (j00, j01, j10, j11); None: the identity so far
+        k = self.k[photo] if self.k.any() else None
+        if k is not None:  # refraction dr = K (r + r³/f²)
+            f = self.f[photo]
+            g = k / (f * f)
+            r2 = x * x + y * y
+            sc = 1.0 + k + g * r2
+            if jacobian:
+                g2 = 2 * g
+                j = (sc + g2 * x * x, g2 * x * y, g2 * x * y, sc + g2 * y * y)
+            x, y = x * sc, y * sc
+        c = self.c[photo] if self.c.any() else None
+        if c is not None:  # earth curvature dr = −c r³
+            r2 = x * x + y * y
+            sc = 1.0 - c * r2
+            if jacobian:
+                c2 = -2 * c
+                j = _compose((sc + c2 * x * x, c2 * x * y, c2 * x * y, sc + c2 * y * y), j)
+            x, y = x * sc, y * sc
+        cam = self.camera_index[photo] if len(self.cameras) > 1 else None
         for ci, cam_obj in enumerate(self.cameras):
             if not self.lens[ci]:
                 continue
-            sel = np.flatnonzero(cam == ci) if len(self.cameras) > 1 else slice(None)
-            xs, jl = lens_jacobian(cam_obj, xy[sel])
-            xy[sel] = xs
-            j[sel] = jl @ j[sel]
-        xy = xy + self.pp[photo]
-        a = self.a[photo]
-        measured = np.einsum("nij,nj->ni", a, xy) + self.t[photo]
-        jio = a
+            if cam is None:
+                x, y, jl = _lens_components(cam_obj, x, y, jacobian)
+                if jacobian:
+                    j = _compose(jl, j)
+                continue
+            sel = np.flatnonzero(cam == ci)
+            xs, ys, jl = _lens_components(cam_obj, x[sel], y[sel], jacobian)
+            x[sel], y[sel] = xs, ys
+            if jacobian:
+                if j is None:
+                    j = tuple(np.ones_like(x) if i in (0, 3) else np.zeros_like(x) for i in range(4))
+                sub = _compose(jl, tuple(a[sel] for a in j))
+                for a, b in zip(j, sub):
+                    a[sel] = b
+        if self._uniform_pp and len(self.models):
+            x = x + self._pp[0][0]
+            y = y + self._pp[1][0]
+        else:
+            x = x + self._pp[0][photo]
+            y = y + self._pp[1][photo]
+        if self._uniform_a and len(self.models):
+            a00, a01, a10, a11 = (a[0] for a in self._a)
+            t0, t1 = self._t[0][0], self._t[1][0]
+        else:
+            a00, a01, a10, a11 = (a[photo] for a in self._a)
+            t0, t1 = self._t[0][photo], self._t[1][photo]
+        measured = np.empty((len(x), 2))
+        measured[:, 0] = a00 * x + a01 * y + t0
+        measured[:, 1] = a10 * x + a11 * y + t1
         if self.projective.any():
-            jio = a.copy()
+            jio = self.a[photo]
+            xy = np.column_stack([x, y])
             for p in np.unique(photo[self.projective[photo]]):
                 sel = np.flatnonzero(photo == p)
                 m = self.models[p]
                 measured[sel] = _inverse_interior(m.io, xy[sel])
                 jio[sel] = _projective_inverse_jacobian(m.io, measured[sel])
+            a00, a01, a10, a11 = jio[:, 0, 0], jio[:, 0, 1], jio[:, 1, 0], jio[:, 1, 1]
         if not jacobian:
             return measured, None
-        return measured, jio @ j
+        if np.ndim(a00) == 0 and a01 == 0 and a10 == 0:  # one pixel grid: rows scaled
+            j = (np.full(len(x), a00), 0.0, 0.0, np.full(len(x), a11)) if j is None else \
+                (a00 * j[0], a00 * j[1], a11 * j[2], a11 * j[3])
+        else:
+            if np.ndim(a00) == 0:
+                a00, a01, a10, a11 = (np.full(len(x), v) for v in (a00, a01, a10, a11))
+            j = _compose((a00, a01, a10, a11), j)
+        out = np.empty((len(x), 2, 2))
+        out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = j
+        return measured, out
 
     def image_mm_from_measured_delta(self, dxy: np.ndarray, xy_measured: np.ndarray, photo: np.ndarray
                                      ) -> np.ndarray:
@@ -323,6 +385,54 @@ class BlockImageModel:
             sel = np.flatnonzero(photo == p)
             out[sel] = self.models[p].image_mm_from_measured_delta(dxy[sel], xy_measured[sel])
         return out
+
+
+def _compose(outer, inner):
+    """The 2×2 product outer · inner of component tuples (j00, j01, j10, j11); inner None: identity."""
+    if inner is None:
+        return outer
+    a00, a01, a10, a11 = outer
+    b00, b01, b10, b11 = inner
+    return (a00 * b00 + a01 * b10, a00 * b01 + a01 * b11, a10 * b00 + a11 * b10, a10 * b01 + a11 * b11)
+
+
+def _lens_components(camera: Camera, x: np.ndarray, y: np.ndarray, jacobian: bool):
+    """``lens_jacobian`` on components: distorted x, y and (j00, j01, j10, j11) or None."""
+    r2 = x * x + y * y
+    if camera.radial_k is not None:
+        k = np.zeros(4)
+        k[: len(camera.radial_k)] = camera.radial_k
+        rho = k[0] + r2 * (k[1] + r2 * (k[2] + r2 * k[3]))
+        g = (2 * k[1] + r2 * (4 * k[2] + r2 * 6 * k[3])) if jacobian else None
+    elif camera.radial_radius_mm is not None:
+        xy = np.column_stack([x, y])
+        _, jl = lens_jacobian(dataclasses.replace(camera, decentering_p=None), xy)
+        r = np.sqrt(r2)
+        spline = _table_spline(camera)
+        d = spline(r) / 1000.0
+        rho = np.divide(d, r, out=np.zeros_like(r), where=r > 1e-6)
+        rho = np.where(r > 1e-6, rho, spline(r, 1) / 1000.0)
+        g = None
+    else:
+        rho = np.zeros_like(x)
+        g = np.zeros_like(x) if jacobian else None
+    one = 1.0 + rho
+    xo, yo = x * one, y * one
+    j = None
+    if jacobian:
+        if g is None:  # the table: from lens_jacobian
+            j = (jl[:, 0, 0].copy(), jl[:, 0, 1].copy(), jl[:, 1, 0].copy(), jl[:, 1, 1].copy())
+        else:
+            gxy = g * x * y
+            j = (one + g * x * x, gxy, gxy.copy(), one + g * y * y)
+    if camera.decentering_p is not None:
+        p1, p2 = camera.decentering_p
+        xo = xo + p1 * (r2 + 2 * x * x) + 2 * p2 * x * y  # dx = p1 (r² + 2x²) + 2 p2 x y
+        yo = yo + p2 * (r2 + 2 * y * y) + 2 * p1 * x * y  # dy = p2 (r² + 2y²) + 2 p1 x y
+        if jacobian:
+            cross = 2 * p1 * y + 2 * p2 * x
+            j = (j[0] + 6 * p1 * x + 2 * p2 * y, j[1] + cross, j[2] + cross, j[3] + 6 * p2 * y + 2 * p1 * x)
+    return xo, yo, j
 
 
 def _inverse_interior(io: InteriorOrientation, xy_mm: np.ndarray) -> np.ndarray:

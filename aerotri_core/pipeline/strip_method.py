@@ -3,6 +3,7 @@ coordinates, cantilever assembly), absolutely oriented, and adjusted by polynomi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -20,6 +21,7 @@ from .control import has_partial_control, local_control
 from .progress import Progress
 
 SIGMA0_ALARM = 20.0  # control residuals this many sigmas off: the data are inconsistent, say so loudly
+FIXED_SIGMA_M = 1e-4  # the weight of fixed control (sigma 0; only the bundle eliminates it) in the strip method
 
 
 def strip_method(project: Project, refined: Refined, frame: LocalFrame, control: ControlLocal, prog: Progress
@@ -32,16 +34,16 @@ def strip_method(project: Project, refined: Refined, frame: LocalFrame, control:
     prog.stage("relative_orientation")
     strips = form_strips(project, refined, prog)
     prog.stage("absolute_orientation")
-    ground, ao = orient_strips(project, strips, control)
+    ground, ao = orient_strips(project, strips, _weighted(control))
     if has_partial_control(project):  # XY- and Z-only control placed at its solved position
         control = local_control(project, frame, ground)
-        ground, ao = orient_strips(project, strips, control)
+        ground, ao = orient_strips(project, strips, _weighted(control))
     project.warnings[:0] = control_alarms(ao)
     stats = Adjustment(sigma0=ao.sigma0, redundancy=ao.redundancy, iterations=ao.iterations)
     if project.method == "strip" and project.options.polynomial_degree != 0:  # step 7
         prog.stage("polynomial_adjustment")
         before = check_rms_per_strip(strips, ground, control)
-        ground, poly = polynomial.adjust_ground(ground, strips, ground.transforms, control,
+        ground, poly = polynomial.adjust_ground(ground, strips, ground.transforms, _weighted(control),
                                                 project.options.polynomial_degree)
         after = check_rms_per_strip(strips, ground, control)
         for entry in poly.per_strip:
@@ -53,6 +55,13 @@ def strip_method(project: Project, refined: Refined, frame: LocalFrame, control:
                            sigma0_source="polynomial strip/block adjustment (weighted control and tie residuals)",
                            polynomial=polynomial.report(poly))
     return strips, ground, ao, control, stats
+
+
+def _weighted(control: ControlLocal) -> ControlLocal:
+    """Fixed control (sigma 0) as very precise weighted control: the strip method weights all."""
+    if not (control.sigma == 0).any():
+        return control
+    return dataclasses.replace(control, sigma=np.where(control.sigma == 0, FIXED_SIGMA_M, control.sigma))
 
 
 def photo_observations(project: Project, refined: Refined, photos: list[str]) -> list[PhotoObs]:

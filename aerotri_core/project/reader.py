@@ -349,9 +349,13 @@ def _read_control(path: Path, weights: Weights) -> Control:
             raise InputError(f"{t.where(i)}: control point {pid!r} appears twice (also line {t.lines[seen[pid]]})")
         seen[pid] = i
         typ = t.rows[i]["type"].upper()
+        fixed = typ == "FIXED"  # an XYZ point held fixed: sigma 0
+        if fixed:
+            typ = ControlType.XYZ.value
         if typ not in valid:
             raise InputError(
-                f"{t.where(i)}: type of {pid!r} must be one of {', '.join(valid)}, got {t.rows[i]['type']!r}"
+                f"{t.where(i)}: type of {pid!r} must be one of {', '.join(valid)}, got {t.rows[i]['type']!r} "
+                "(or FIXED: an XYZ point held fixed)"
             )
         need_xy = typ in ("XYZ", "XY", "CHECK")
         need_h = typ in ("XYZ", "Z", "CHECK")
@@ -367,8 +371,10 @@ def _read_control(path: Path, weights: Weights) -> Control:
         for k, c in enumerate(("sigma_E", "sigma_N", "sigma_H")):
             if c in t.columns:
                 sigma[i, k] = t.number(i, c, required=False)
-                if sigma[i, k] <= 0:
-                    raise InputError(f"{t.where(i)}: {c} must be positive, got {sigma[i, k]}")
+                if sigma[i, k] < 0:
+                    raise InputError(f"{t.where(i)}: {c} must be positive (or 0: held fixed), got {sigma[i, k]}")
+        if fixed:
+            sigma[i] = 0.0
         sigma[i, :2] = np.where(np.isnan(sigma[i, :2]), weights.control_xy_m, sigma[i, :2])
         sigma[i, 2] = weights.control_h_m if np.isnan(sigma[i, 2]) else sigma[i, 2]
         ids.append(pid)
