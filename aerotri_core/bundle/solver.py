@@ -325,8 +325,8 @@ class _Model:
         if self.chain is not None:  # through the image model: d measured / d ideal (2×2 each)
             with np.errstate(invalid="ignore", over="ignore"):
                 xy, jm = self.chain.predict(xy, self.ph[idx])
+            jc = jm @ jc
             jp = jm @ jp
-            jc = np.concatenate([-jp, jm @ jc[:, :, 3:]], axis=2)  # d/dC = -d/dX (collinearity)
         if self.any_fixed:  # fixed control coordinates are not unknowns
             jp = jp * ~self.fixed[self.pt[idx]][:, None, :]
         sig = self.sig[idx]
