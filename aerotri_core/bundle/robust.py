@@ -41,13 +41,16 @@ def adjust_robust(problem: BundleProblem, start: BundleStart, options: BundleOpt
     from .solver import adjust
 
     opt = options if options is not None else BundleOptions()
-    sigma = np.asarray(problem.obs_sigma_mm, dtype=float)
+    measured = problem.image_model is not None  # the bundle observes the measurements (issue 15)
+    field = "obs_sigma_measured" if measured else "obs_sigma_mm"
+    sigma = np.asarray(getattr(problem, field), dtype=float)
     weight = np.ones(len(sigma))
     ls = replace(opt, reject_blunders=False, covariance=True)
     current = start
     res = None
     for rnd in range(1, MAX_ROUNDS + 1):
-        prob_k = replace(problem, obs_sigma_mm=sigma / np.sqrt(weight))
+        scaled = sigma / (np.sqrt(weight)[:, None] if sigma.ndim == 2 else np.sqrt(weight))
+        prob_k = replace(problem, **{field: scaled})
         res = adjust(prob_k, current, ls, progress=None, cancel=cancel)
         u = standardised(res, sigma)
         new = np.where(res.active, huber_weight(u), weight)
@@ -82,9 +85,12 @@ def adjust_robust(problem: BundleProblem, start: BundleStart, options: BundleOpt
     return final
 
 
-def standardised(res: BundleResult, sigma_mm: np.ndarray) -> np.ndarray:
-    """u = |v| / (σ √r) per observation (the larger of x and y), σ the given a-priori sigma."""
+def standardised(res: BundleResult, sigma: np.ndarray) -> np.ndarray:
+    """u = |v| / (σ √r) per observation (the larger of x and y), σ the given a-priori sigma, v and
+    σ in the space the bundle observes (the measurements, or the refined mm)."""
+    v = res.residual_measured if getattr(res, "residual_measured", None) is not None else res.residual_mm
+    s = sigma if sigma.ndim == 2 else sigma[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         r = np.clip(res.redundancy_number, 1e-6, 1.0)
-        u = np.abs(res.residual_mm) / sigma_mm[:, None] / np.sqrt(r)
+        u = np.abs(v) / s / np.sqrt(r)
     return np.nanmax(np.where(np.isfinite(u), u, -np.inf), axis=1)

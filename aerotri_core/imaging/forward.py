@@ -13,11 +13,19 @@ Physical (forward) order, ideal → measured (docs/CONVENTIONS.md):
 ``ideal_from_measured`` is the refinement of the paper's step 2 (each correction inverted
 by fixed-point iteration); ``measured_from_ideal`` is the prediction of a measurement that
 the bundle's observation equations, the comparator's point prediction and the orthophoto
-use. One record (``ImageModel``) holds every parameter of the chain for a photo.
+use. One record (``ImageModel``) holds every parameter of the chain for a photo;
+``ImageModel.jacobian`` gives the prediction with its analytic derivative
+d measured / d ideal (2×2 per point), the product of each stage's derivative.
+
+``BlockImageModel`` is the same chain for the observations of many photos at once
+(vectorised over observations; a loop over the cameras for the lens and over the photos
+with a projective interior orientation only): the bundle's observation equations in the
+measured space.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,11 +37,14 @@ from .refine import (
     InteriorOrientation,
     _invert_lens,
     _invert_radial,
+    _table_spline,
     decentering_mm,
     io_transform,
     radial_distortion_mm,
     refraction_k,
 )
+
+MEASURED_UNITS = {CameraKind.FILM: "comparator", CameraKind.DIGITAL: "px", CameraKind.PHOTO_MM: "mm"}
 
 
 @dataclass(frozen=True)
@@ -107,6 +118,322 @@ class ImageModel:
         if self.refraction_k:
             xy = _invert_radial(xy, lambda r, k=self.refraction_k: k * (r + r**3 / (f * f)))
         return xy
+
+    # --- derivatives -------------------------------------------------------------------
+
+    @property
+    def unit(self) -> str:
+        """The unit of the measurements: "px", "comparator" (film) or "mm"."""
+        return MEASURED_UNITS[self.camera.kind]
+
+    def jacobian(self, xy_ideal_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The predicted measurement (n, 2) and d measured / d ideal (n, 2, 2), analytic.
+
+        The chain rule over the stages of ``measured_from_ideal``: refraction, earth
+        curvature, lens (radial, decentering), principal point (identity), inverse interior
+        orientation.
+        """
+        xy = np.asarray(xy_ideal_mm, dtype=float).reshape(-1, 2)
+        n = len(xy)
+        f = np.full(n, self.camera.focal_length_mm)
+        xy, j = atmosphere_jacobian(xy, np.full(n, self.refraction_k), np.full(n, self.curvature_c), f)
+        xy, jl = lens_jacobian(self.camera, xy)
+        j = jl @ j
+        xy = xy + self.camera.principal_point_mm
+        if self.camera.kind == CameraKind.FILM and self.io.model == "projective":
+            measured = _inverse_interior(self.io, xy)
+            jio = _projective_inverse_jacobian(self.io, measured)
+        else:
+            a, t = linear_interior(self)
+            measured = xy @ a.T + t
+            jio = np.broadcast_to(a, (n, 2, 2))
+        return measured, jio @ j
+
+    def image_mm_from_measured_delta(self, dxy: np.ndarray, xy_measured: np.ndarray) -> np.ndarray:
+        """A small difference of measurements (n, 2) at xy_measured → mm in photo axes (x right,
+        y up) at image scale: through the interior orientation only (no distortion)."""
+        dxy = np.asarray(dxy, dtype=float).reshape(-1, 2)
+        if self.camera.kind == CameraKind.FILM and self.io.model == "projective":
+            jio = _projective_inverse_jacobian(self.io, np.asarray(xy_measured, float).reshape(-1, 2))
+            return np.linalg.solve(jio, dxy[:, :, None])[:, :, 0]
+        a, _ = linear_interior(self)
+        return dxy @ np.linalg.inv(a).T
+
+
+def atmosphere_jacobian(xy: np.ndarray, k: np.ndarray, c: np.ndarray, f: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Refraction dr = K (r + r³/f²) then earth curvature dr = −c r³, per point (k, c, f (n,)):
+    the displaced xy and its derivative (n, 2, 2)."""
+    n = len(xy)
+    j = np.broadcast_to(np.eye(2), (n, 2, 2)).copy()
+    if np.any(k):
+        r2 = np.sum(xy * xy, axis=1)
+        g = k / (f * f)
+        s = 1.0 + k + g * r2  # xy' = xy (1 + K (1 + r²/f²))
+        j = s[:, None, None] * j + (2 * g)[:, None, None] * xy[:, :, None] * xy[:, None, :]
+        xy = xy * s[:, None]
+    if np.any(c):
+        r2 = np.sum(xy * xy, axis=1)
+        s = 1.0 - c * r2  # xy'' = xy' (1 − c r'²)
+        jc = s[:, None, None] * np.eye(2) - (2 * c)[:, None, None] * xy[:, :, None] * xy[:, None, :]
+        j = jc @ j
+        xy = xy * s[:, None]
+    return xy, j
+
+
+def lens_jacobian(camera: Camera, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lens distortion at ideal positions xy (n, 2): the distorted xy and d distorted / d ideal.
+
+    Radial: xy (1 + ρ(r)) with ρ = dr / r, derivative (1 + ρ) I + (ρ'(r) / r) xy xyᵀ;
+    decentering (Brown–Conrady) differentiated term by term.
+    """
+    n = len(xy)
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    if camera.radial_k is not None:
+        k = np.zeros(4)
+        k[: len(camera.radial_k)] = camera.radial_k
+        rho = k[0] + r2 * (k[1] + r2 * (k[2] + r2 * k[3]))  # dr/r = k0 + k1 r² + k2 r⁴ + k3 r⁶
+        g = 2 * k[1] + r2 * (4 * k[2] + r2 * 6 * k[3])  # (dρ/dr) / r
+    elif camera.radial_radius_mm is not None:
+        spline = _table_spline(camera)
+        r = np.sqrt(r2)
+        d = spline(r) / 1000.0
+        dd = spline(r, 1) / 1000.0
+        ok = r > 1e-6
+        rs = np.where(ok, r, 1.0)
+        rho = np.where(ok, d / rs, dd)
+        g = np.where(ok, (dd * rs - d) / rs**3, 0.0)
+    else:
+        rho = np.zeros(n)
+        g = np.zeros(n)
+    j = (1.0 + rho)[:, None, None] * np.eye(2) + g[:, None, None] * xy[:, :, None] * xy[:, None, :]
+    out = xy * (1.0 + rho)[:, None]
+    if camera.decentering_p is not None:
+        p1, p2 = camera.decentering_p
+        out = out + decentering_mm(camera, xy)
+        j[:, 0, 0] += 6 * p1 * x + 2 * p2 * y  # dx = p1 (r² + 2x²) + 2 p2 x y
+        j[:, 0, 1] += 2 * p1 * y + 2 * p2 * x
+        j[:, 1, 0] += 2 * p2 * x + 2 * p1 * y  # dy = p2 (r² + 2y²) + 2 p1 x y
+        j[:, 1, 1] += 6 * p2 * y + 2 * p1 * x
+    return out, j
+
+
+def linear_interior(model: ImageModel) -> tuple[np.ndarray, np.ndarray]:
+    """measured = A · fiducial_mm + t for every interior orientation but the projective."""
+    cam = model.camera
+    if cam.kind == CameraKind.DIGITAL:
+        s = cam.pixel_size_mm
+        w, h = cam.image_size_px
+        return np.array([[1.0 / s, 0.0], [0.0, -1.0 / s]]), np.array([w / 2, h / 2])
+    if cam.kind == CameraKind.PHOTO_MM:
+        return np.eye(2), np.zeros(2)
+    io = model.io
+    zero = io_transform(io.params, io.model, np.zeros((1, 2)))[0]
+    ex = io_transform(io.params, io.model, np.array([[1.0, 0.0]]))[0] - zero
+    ey = io_transform(io.params, io.model, np.array([[0.0, 1.0]]))[0] - zero
+    a = np.linalg.inv(np.column_stack([ex, ey])) * io.scale
+    return a, io.centre - a @ zero
+
+
+def _projective_inverse_jacobian(io: InteriorOrientation, measured: np.ndarray) -> np.ndarray:
+    """d comparator / d fiducial mm (n, 2, 2) of a projective interior orientation at ``measured``."""
+    u = (measured - io.centre) / io.scale
+    a1, a2, a3, b1, b2, b3, c1, c2 = io.params
+    w = c1 * u[:, 0] + c2 * u[:, 1] + 1.0
+    fx = (a1 * u[:, 0] + a2 * u[:, 1] + a3) / w
+    fy = (b1 * u[:, 0] + b2 * u[:, 1] + b3) / w
+    j = np.empty((len(u), 2, 2))  # d fiducial / d u
+    j[:, 0, 0] = (a1 - fx * c1) / w
+    j[:, 0, 1] = (a2 - fx * c2) / w
+    j[:, 1, 0] = (b1 - fy * c1) / w
+    j[:, 1, 1] = (b2 - fy * c2) / w
+    return np.linalg.inv(j) * io.scale
+
+
+class BlockImageModel:
+    """The image models of many photos, applied to observations of any of them at once.
+
+    ``models[p]`` is the ``ImageModel`` of photo index p. ``predict(xy, photo)`` maps ideal
+    photo mm of observations on photos ``photo`` (indices) to predicted measurements and,
+    with ``jacobian``, d measured / d ideal (n, 2, 2). Vectorised over the observations.
+    """
+
+    def __init__(self, models: list[ImageModel]):
+        self.models = list(models)
+        n = len(self.models)
+        self.k = np.array([m.refraction_k for m in self.models], dtype=float)
+        self.c = np.array([m.curvature_c for m in self.models], dtype=float)
+        self.f = np.array([m.camera.focal_length_mm for m in self.models], dtype=float)
+        self.pp = np.array([m.camera.principal_point_mm for m in self.models], dtype=float).reshape(n, 2)
+        cams: dict[int, int] = {}
+        self.cameras: list[Camera] = []
+        self.camera_index = np.zeros(n, dtype=np.int64)
+        for i, m in enumerate(self.models):
+            key = id(m.camera)
+            if key not in cams:
+                cams[key] = len(self.cameras)
+                self.cameras.append(m.camera)
+            self.camera_index[i] = cams[key]
+        self.lens = [c.radial_k is not None or c.radial_radius_mm is not None or c.decentering_p is not None
+                     for c in self.cameras]
+        self.projective = np.array([m.camera.kind == CameraKind.FILM and m.io.model == "projective"
+                                    for m in self.models], dtype=bool)
+        self.a = np.tile(np.eye(2), (n, 1, 1))
+        self.t = np.zeros((n, 2))
+        for i, m in enumerate(self.models):
+            if not self.projective[i]:
+                self.a[i], self.t[i] = linear_interior(m)
+        self.a_inv = np.linalg.inv(self.a)
+        # 1-D per-photo arrays: gathering these is cheaper than gathering (n, 2, 2) blocks
+        self._a = tuple(np.ascontiguousarray(self.a[:, i, j]) for i in range(2) for j in range(2))
+        self._t = (np.ascontiguousarray(self.t[:, 0]), np.ascontiguousarray(self.t[:, 1]))
+        self._pp = (np.ascontiguousarray(self.pp[:, 0]), np.ascontiguousarray(self.pp[:, 1]))
+        self._uniform_a = bool(np.all(self.a == self.a[:1]) and np.all(self.t == self.t[:1])) if n else True
+        self._uniform_pp = bool(np.all(self.pp == self.pp[:1])) if n else True
+        self.units = [m.unit for m in self.models]
+
+    def predict(self, xy_ideal_mm: np.ndarray, photo: np.ndarray, jacobian: bool = True):
+        """(measured (n, 2), d measured / d ideal (n, 2, 2) or None) of observations on ``photo``.
+
+        Component-wise (x, y and the four entries of the derivative as separate arrays): the
+        same chain as ``ImageModel.jacobian``, several times faster than (n, 2, 2) products.
+        """
+        xy_in = np.asarray(xy_ideal_mm, dtype=float).reshape(-1, 2)
+        photo = np.asarray(photo, dtype=np.int64)
+        x, y = xy_in[:, 0].copy(), xy_in[:, 1].copy()
+        j = None  # (j00, j01, j10, j11); None: the identity so far
+        k = self.k[photo] if self.k.any() else None
+        if k is not None:  # refraction dr = K (r + r³/f²)
+            f = self.f[photo]
+            g = k / (f * f)
+            r2 = x * x + y * y
+            sc = 1.0 + k + g * r2
+            if jacobian:
+                g2 = 2 * g
+                j = (sc + g2 * x * x, g2 * x * y, g2 * x * y, sc + g2 * y * y)
+            x, y = x * sc, y * sc
+        c = self.c[photo] if self.c.any() else None
+        if c is not None:  # earth curvature dr = −c r³
+            r2 = x * x + y * y
+            sc = 1.0 - c * r2
+            if jacobian:
+                c2 = -2 * c
+                j = _compose((sc + c2 * x * x, c2 * x * y, c2 * x * y, sc + c2 * y * y), j)
+            x, y = x * sc, y * sc
+        cam = self.camera_index[photo] if len(self.cameras) > 1 else None
+        for ci, cam_obj in enumerate(self.cameras):
+            if not self.lens[ci]:
+                continue
+            if cam is None:
+                x, y, jl = _lens_components(cam_obj, x, y, jacobian)
+                if jacobian:
+                    j = _compose(jl, j)
+                continue
+            sel = np.flatnonzero(cam == ci)
+            xs, ys, jl = _lens_components(cam_obj, x[sel], y[sel], jacobian)
+            x[sel], y[sel] = xs, ys
+            if jacobian:
+                if j is None:
+                    j = tuple(np.ones_like(x) if i in (0, 3) else np.zeros_like(x) for i in range(4))
+                sub = _compose(jl, tuple(a[sel] for a in j))
+                for a, b in zip(j, sub):
+                    a[sel] = b
+        if self._uniform_pp and len(self.models):
+            x = x + self._pp[0][0]
+            y = y + self._pp[1][0]
+        else:
+            x = x + self._pp[0][photo]
+            y = y + self._pp[1][photo]
+        if self._uniform_a and len(self.models):
+            a00, a01, a10, a11 = (a[0] for a in self._a)
+            t0, t1 = self._t[0][0], self._t[1][0]
+        else:
+            a00, a01, a10, a11 = (a[photo] for a in self._a)
+            t0, t1 = self._t[0][photo], self._t[1][photo]
+        measured = np.empty((len(x), 2))
+        measured[:, 0] = a00 * x + a01 * y + t0
+        measured[:, 1] = a10 * x + a11 * y + t1
+        if self.projective.any():
+            jio = self.a[photo]
+            xy = np.column_stack([x, y])
+            for p in np.unique(photo[self.projective[photo]]):
+                sel = np.flatnonzero(photo == p)
+                m = self.models[p]
+                measured[sel] = _inverse_interior(m.io, xy[sel])
+                jio[sel] = _projective_inverse_jacobian(m.io, measured[sel])
+            a00, a01, a10, a11 = jio[:, 0, 0], jio[:, 0, 1], jio[:, 1, 0], jio[:, 1, 1]
+        if not jacobian:
+            return measured, None
+        if np.ndim(a00) == 0 and a01 == 0 and a10 == 0:  # one pixel grid: rows scaled
+            j = (np.full(len(x), a00), 0.0, 0.0, np.full(len(x), a11)) if j is None else \
+                (a00 * j[0], a00 * j[1], a11 * j[2], a11 * j[3])
+        else:
+            if np.ndim(a00) == 0:
+                a00, a01, a10, a11 = (np.full(len(x), v) for v in (a00, a01, a10, a11))
+            j = _compose((a00, a01, a10, a11), j)
+        out = np.empty((len(x), 2, 2))
+        out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = j
+        return measured, out
+
+    def image_mm_from_measured_delta(self, dxy: np.ndarray, xy_measured: np.ndarray, photo: np.ndarray
+                                     ) -> np.ndarray:
+        """Differences of measurements (n, 2) → mm in photo axes at image scale (interior
+        orientation only): residuals "at image scale"."""
+        photo = np.asarray(photo, dtype=np.int64)
+        out = np.einsum("nij,nj->ni", self.a_inv[photo], np.asarray(dxy, float).reshape(-1, 2))
+        for p in np.unique(photo[self.projective[photo]]) if self.projective.any() else []:
+            sel = np.flatnonzero(photo == p)
+            out[sel] = self.models[p].image_mm_from_measured_delta(dxy[sel], xy_measured[sel])
+        return out
+
+
+def _compose(outer, inner):
+    """The 2×2 product outer · inner of component tuples (j00, j01, j10, j11); inner None: identity."""
+    if inner is None:
+        return outer
+    a00, a01, a10, a11 = outer
+    b00, b01, b10, b11 = inner
+    return (a00 * b00 + a01 * b10, a00 * b01 + a01 * b11, a10 * b00 + a11 * b10, a10 * b01 + a11 * b11)
+
+
+def _lens_components(camera: Camera, x: np.ndarray, y: np.ndarray, jacobian: bool):
+    """``lens_jacobian`` on components: distorted x, y and (j00, j01, j10, j11) or None."""
+    r2 = x * x + y * y
+    if camera.radial_k is not None:
+        k = np.zeros(4)
+        k[: len(camera.radial_k)] = camera.radial_k
+        rho = k[0] + r2 * (k[1] + r2 * (k[2] + r2 * k[3]))
+        g = (2 * k[1] + r2 * (4 * k[2] + r2 * 6 * k[3])) if jacobian else None
+    elif camera.radial_radius_mm is not None:
+        xy = np.column_stack([x, y])
+        _, jl = lens_jacobian(dataclasses.replace(camera, decentering_p=None), xy)
+        r = np.sqrt(r2)
+        spline = _table_spline(camera)
+        d = spline(r) / 1000.0
+        rho = np.divide(d, r, out=np.zeros_like(r), where=r > 1e-6)
+        rho = np.where(r > 1e-6, rho, spline(r, 1) / 1000.0)
+        g = None
+    else:
+        rho = np.zeros_like(x)
+        g = np.zeros_like(x) if jacobian else None
+    one = 1.0 + rho
+    xo, yo = x * one, y * one
+    j = None
+    if jacobian:
+        if g is None:  # the table: from lens_jacobian
+            j = (jl[:, 0, 0].copy(), jl[:, 0, 1].copy(), jl[:, 1, 0].copy(), jl[:, 1, 1].copy())
+        else:
+            gxy = g * x * y
+            j = (one + g * x * x, gxy, gxy.copy(), one + g * y * y)
+    if camera.decentering_p is not None:
+        p1, p2 = camera.decentering_p
+        xo = xo + p1 * (r2 + 2 * x * x) + 2 * p2 * x * y  # dx = p1 (r² + 2x²) + 2 p2 x y
+        yo = yo + p2 * (r2 + 2 * y * y) + 2 * p1 * x * y  # dy = p2 (r² + 2y²) + 2 p1 x y
+        if jacobian:
+            cross = 2 * p1 * y + 2 * p2 * x
+            j = (j[0] + 6 * p1 * x + 2 * p2 * y, j[1] + cross, j[2] + cross, j[3] + 6 * p2 * y + 2 * p1 * x)
+    return xo, yo, j
 
 
 def _inverse_interior(io: InteriorOrientation, xy_mm: np.ndarray) -> np.ndarray:
