@@ -143,6 +143,13 @@ class Project:
     weights: Weights
     options: Options
     warnings: list[str] = field(default_factory=list)
+    images: str = ""  # [photos] images: the scan of each photo, a path pattern with {photo}, relative to path
+
+    def image_path(self, photo: str) -> Path | None:
+        """The scan (image file) of a photo from ``[photos] images``; None when the key is not given."""
+        if not self.images:
+            return None
+        return self.path.parent / self.images.replace("{photo}", photo)
 
     @property
     def photos(self) -> list[str]:

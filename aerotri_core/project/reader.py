@@ -262,6 +262,7 @@ def read_project(path, method: str | None = None) -> Project:
         path=path, name=name, crs=crs, method=method, cameras=cameras, photo_camera=photo_camera,
         strips=strips, image_points=image_points, fiducials=fiducials, control=control,
         photo_info=photo_info, weights=weights, options=options,
+        images=_Section(doc.get("photos", {}), "photos", file).text("images", ""),
     )
     _check(project)
     return project

@@ -629,12 +629,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--evaluate", action="store_true",
                     help="also solve it with the strip method and the bundle and report the accuracy "
                          "against the truth (accuracy.json): what a flight plan will give")
+    from .render import add_arguments, options_from_args, render
+
+    add_arguments(ap)
     args = vars(ap.parse_args(argv))
+    render_options = options_from_args(args)
     out, preset, evaluate = args.pop("out"), args.pop("preset"), args.pop("evaluate")
     options = replace(SAMPLE if preset == "sample" else SimOptions(),
                       **{k: v for k, v in args.items() if v is not None})
     try:
         res = simulate(options, out)
+        if render_options is not None:
+            render(res, options, render_options)
     except AerotriError as exc:
         print(str(exc), file=sys.stderr)
         return exc.exit_code

@@ -1,0 +1,23 @@
+"""Raster access in one place: GDAL (``osgeo.gdal``) windows and overviews, never a whole image.
+
+``open_raster(path)`` opens a scan, a DEM or an orthophoto read-only (no ``.aux.xml`` is
+written beside it); ``RasterReader.read`` reads one window of one overview level;
+``sample`` resamples (bilinear or cubic) at arbitrary pixel positions from the window that
+covers them. ``GeoTiffWriter`` writes tiled, compressed GeoTIFF (``BIGTIFF=IF_SAFER``)
+block by block and builds its overviews. Pixel convention (docs/CONVENTIONS.md): x = column,
+y = row, origin at the top-left corner of the top-left pixel, so the centre of pixel
+(col, row) is at (col + 0.5, row + 0.5).
+"""
+
+from __future__ import annotations
+
+from .gdal_raster import (
+    GeoTiffWriter,
+    GridSpec,
+    RasterReader,
+    have_gdal,
+    open_raster,
+    sample,
+)
+
+__all__ = ["GeoTiffWriter", "GridSpec", "RasterReader", "have_gdal", "open_raster", "sample"]
