@@ -71,6 +71,10 @@ def main(argv=None) -> int:
         from ..formats.importers import main as import_main
 
         return _guard(lambda: import_main(argv[1:]))
+    if argv and argv[0] == "ortho":
+        from .ortho import main as ortho_main
+
+        return _guard(lambda: ortho_main(argv[1:]))
     if argv and argv[0] == "export":
         from ..formats.exporters import main as export_main
 
@@ -87,6 +91,7 @@ def main(argv=None) -> int:
     sub.add_parser("simulate", help="make a synthetic strip or block with its truth (see simulate --help)")
     sub.add_parser("import", help="convert other formats into a project (see import --help)")
     sub.add_parser("export", help="write a result in another tool's format (see export --help)")
+    sub.add_parser("ortho", help="orthophotos and a mosaic from a solved project (see ortho --help)")
     args = parser.parse_args(argv)
     return _guard(lambda: {"run": _run, "validate": _validate}[args.command](args))
 

@@ -17,7 +17,8 @@ from .gdal_raster import (
     RasterReader,
     have_gdal,
     open_raster,
+    polygonize_labels,
     sample,
 )
 
-__all__ = ["GeoTiffWriter", "GridSpec", "RasterReader", "have_gdal", "open_raster", "sample"]
+__all__ = ["GeoTiffWriter", "GridSpec", "RasterReader", "have_gdal", "open_raster", "polygonize_labels", "sample"]

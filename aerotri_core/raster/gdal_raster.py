@@ -272,13 +272,15 @@ def _sample_into(reader, u, v, method, level, width, height, values, valid, idx)
     acc = np.zeros((data.shape[0], u.size))
     good = np.ones(u.size, dtype=bool)
     hw, hh = data.shape[2], data.shape[1]
-    for j, oy in enumerate(offsets):
-        rr = np.clip(np.clip(iy + oy, 0, height - 1) - r0, 0, hh - 1)
-        for i, ox in enumerate(offsets):
-            cc = np.clip(np.clip(ix + ox, 0, width - 1) - c0, 0, hw - 1)
+    flat_data, flat_ok = data.reshape(data.shape[0], -1), ok.ravel()
+    rows_at = [np.clip(np.clip(iy + oy, 0, height - 1) - r0, 0, hh - 1) * hw for oy in offsets]
+    cols_at = [np.clip(np.clip(ix + ox, 0, width - 1) - c0, 0, hw - 1) for ox in offsets]
+    for j, rr in enumerate(rows_at):
+        for i, cc in enumerate(cols_at):
+            flat = rr + cc
             w = wx[i] * wy[j]
-            acc += data[:, rr, cc] * w
-            good &= ok[rr, cc] | (w == 0)
+            acc += flat_data[:, flat] * w
+            good &= flat_ok[flat] | (w == 0)
     values[:, idx] = acc
     valid[idx] = good
 
@@ -387,3 +389,51 @@ class GeoTiffWriter:
 def open_raster(path, what: str = "raster") -> RasterReader:
     """Open a raster read-only (no ``.aux.xml`` is written beside it)."""
     return RasterReader(path, what)
+
+
+def polygonize_labels(labels: np.ndarray, grid: GridSpec, wkt: str, names: list[str], path,
+                      layer_name: str = "seamlines") -> int:
+    """Polygons of the regions of equal label (h × w int; −1: none) as GeoJSON with a ``photo``
+    attribute (``names[label]``), in the grid's CRS. Returns the number of polygons written."""
+    gdal = _gdal()
+    from osgeo import ogr, osr
+
+    h, w = labels.shape
+    with _quiet_no_pam():
+        mem = gdal.GetDriverByName("MEM").Create("", w, h, 1, gdal.GDT_Int32)
+        mem.SetGeoTransform(grid.geotransform())
+        band = mem.GetRasterBand(1)
+        band.WriteArray(labels.astype(np.int32))
+        band.SetNoDataValue(-1)
+        srs = None
+        if wkt:
+            srs = osr.SpatialReference()
+            srs.ImportFromWkt(wkt)
+            srs.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+        tmp = ogr.GetDriverByName("Memory").CreateDataSource("labels")
+        lyr = tmp.CreateLayer("labels", srs, ogr.wkbPolygon)
+        lyr.CreateField(ogr.FieldDefn("label", ogr.OFTInteger))
+        if gdal.Polygonize(band, band.GetMaskBand(), lyr, 0, [], callback=None) != 0:
+            raise InputError(f"{path}: polygonizing the seamlines failed: {gdal.GetLastErrorMsg()}")
+        drv = ogr.GetDriverByName("GeoJSON")
+        if Path(path).exists():
+            drv.DeleteDataSource(str(path))
+        out = drv.CreateDataSource(str(path))
+        if out is None:
+            raise InputError(f"{path} cannot be created: {gdal.GetLastErrorMsg()}")
+        olyr = out.CreateLayer(layer_name, srs, ogr.wkbMultiPolygon)
+        olyr.CreateField(ogr.FieldDefn("photo", ogr.OFTString))
+        merged: dict[int, object] = {}
+        for feat in lyr:
+            k = feat.GetField("label")
+            g = feat.GetGeometryRef().Clone()
+            merged[k] = g if k not in merged else merged[k].Union(g)
+        for k in sorted(merged):
+            f = ogr.Feature(olyr.GetLayerDefn())
+            f.SetField("photo", names[k])
+            f.SetGeometry(ogr.ForceToMultiPolygon(merged[k]))
+            olyr.CreateFeature(f)
+        out = None
+        tmp = None
+        mem = None
+    return len(merged)

@@ -73,7 +73,8 @@ class RenderOptions:
     scan_offset_mm: float = 1.5  # film: the film is placed on the scanner within ± this
     scan_orientations: tuple[str, ...] = ("0",)
     fiducial_style: str = "cross"
-    fiducial_size_mm: float = 0.0  # 0: max(2 mm, 16 scan px)
+    fiducial_size_mm: float = 0.0  # 0: max(2 mm, 16 scan px); the mark's round patch has a radius of
+    # 0.75 of this + 3 scan px (``RenderResult.mark_patch_radius_mm``)
     grey_noise_dn: float = 3.0  # gaussian noise of the scans, std in grey values
     texture_cell_m: float = 0.0  # finest texture octave; 0: 3 scan pixels on the ground
     texture_octaves: int = 8
@@ -100,6 +101,7 @@ class RenderResult:
     ortho_gsd_m: float
     scan_size_px: dict[str, tuple[int, int]] = field(default_factory=dict)
     scan_affine: dict[str, np.ndarray] = field(default_factory=dict)  # film: 2×3 [A | t], scan px = A·mm + t
+    mark_patch_radius_mm: float = 0.0  # film: the uniform round patch around each mark
 
 
 # ---------------------------------------------------------------- value noise (separable)
@@ -353,7 +355,7 @@ def _render_scan(path: Path, sc: _PhotoScene, frame: LocalFrame, terrain: _Terra
                     dn[outside] = FRAME_DN
                     for _mark, m_mm in marks:
                         dx, dy = fx - m_mm[0], fy - m_mm[1]
-                        near = (np.abs(dx) <= window_mm) & (np.abs(dy) <= window_mm)
+                        near = np.hypot(dx, dy) <= window_mm  # a round uniform patch around the mark
                         if not near.any():
                             continue
                         outward = m_mm / max(float(np.hypot(*m_mm)), 1e-9)
@@ -532,7 +534,7 @@ def render(sim: SimResult, sim_options: SimOptions, options: RenderOptions | Non
                (np.abs(fid[:, 1]) <= half_fmt[1] - 2 * pixel_mm - 1.0)
         window_mm = 0.75 * mark_size + 3 * pixel_mm + 0.5
         for m_mm in sc.marks_mm.values():
-            keep &= ~((np.abs(fid[:, 0] - m_mm[0]) <= window_mm) & (np.abs(fid[:, 1] - m_mm[1]) <= window_mm))
+            keep &= np.hypot(fid[:, 0] - m_mm[0], fid[:, 1] - m_mm[1]) > window_mm
         for j in np.flatnonzero(keep):
             img_rows.append([sc.photo, ids[j], float(px[j, 0]), float(px[j, 1])])
         if sc.at is not None:
@@ -595,7 +597,8 @@ def render(sim: SimResult, sim_options: SimOptions, options: RenderOptions | Non
     return RenderResult(out, out / "project.toml", scans, dem_path, truth_path, out / "truth_image_points_px.csv",
                         fid_truth_path, out / "truth_scans.csv", scan_gsd, truth_gsd,
                         {sc.photo: sc.size_px for sc in scenes},
-                        {sc.photo: sc.at for sc in scenes if sc.at is not None})
+                        {sc.photo: sc.at for sc in scenes if sc.at is not None},
+                        (0.75 * mark_size + 3 * pixel_mm) if film else 0.0)
 
 
 def simulate_rendered(sim_options: SimOptions, options: RenderOptions | None, out_dir) -> tuple[SimResult,
