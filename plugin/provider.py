@@ -6,6 +6,7 @@ from qgis.core import QgsProcessingProvider
 from qgis.PyQt.QtGui import QIcon
 
 from .alg_layer_control import TriangulateLayerControlAlgorithm
+from .alg_orthorectify import OrthorectifyAlgorithm
 from .alg_triangulate import TriangulateAlgorithm
 from .paths import icon_path
 
@@ -28,3 +29,4 @@ class AerotriProvider(QgsProcessingProvider):
     def loadAlgorithms(self) -> None:  # noqa: N802 - QGIS API name
         self.addAlgorithm(TriangulateAlgorithm())
         self.addAlgorithm(TriangulateLayerControlAlgorithm())
+        self.addAlgorithm(OrthorectifyAlgorithm())

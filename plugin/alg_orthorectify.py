@@ -1,0 +1,178 @@
+"""``aerotri:orthorectify``: orthophotos and a mosaic from a solved project (issue 12).
+
+A thin shell over ``aerotri_core.ortho.orthorectify``, as ``python -m aerotri_core ortho`` is.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from typing import Any
+
+from qgis.core import (
+    QgsProcessing,
+    QgsProcessingAlgorithm,
+    QgsProcessingContext,
+    QgsProcessingException,
+    QgsProcessingOutputMultipleLayers,
+    QgsProcessingOutputNumber,
+    QgsProcessingOutputRasterLayer,
+    QgsProcessingOutputVectorLayer,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterNumber,
+    QgsProcessingParameterRasterLayer,
+    QgsProcessingParameterString,
+)
+from qgis.PyQt.QtGui import QIcon
+
+from .aerotri_core import AerotriError
+from .paths import icon_path
+from .task import missing_dependency
+
+RESAMPLING = ["bilinear", "cubic"]
+
+
+class OrthorectifyAlgorithm(QgsProcessingAlgorithm):
+    """Per-photo orthophotos and/or a mosaic (GeoTIFF) with seamlines, added to the map."""
+
+    PROJECT = "PROJECT"
+    SOLUTION = "SOLUTION"
+    DEM = "DEM"
+    HEIGHT = "HEIGHT"
+    GSD = "GSD"
+    RESAMPLING = "RESAMPLING"
+    PHOTOS = "PHOTOS"
+    MOSAIC = "MOSAIC"
+    PER_PHOTO = "PER_PHOTO"
+    BALANCE = "BALANCE"
+    FIDUCIAL_MASK_MM = "FIDUCIAL_MASK_MM"
+    OUTPUT_FOLDER = "OUTPUT_FOLDER"
+    OUTPUT_MOSAIC = "OUTPUT_MOSAIC"
+    OUTPUT_SEAMLINES = "OUTPUT_SEAMLINES"
+    OUTPUT_PHOTOS = "OUTPUT_PHOTOS"
+
+    def createInstance(self):  # noqa: N802 - QGIS API name
+        return type(self)()
+
+    def name(self) -> str:
+        return "orthorectify"
+
+    def displayName(self) -> str:  # noqa: N802 - QGIS API name
+        return "Orthorectify the photos of a solved project"
+
+    def group(self) -> str:
+        return "Aerotriangulation"
+
+    def groupId(self) -> str:  # noqa: N802 - QGIS API name
+        return "aerotriangulation"
+
+    def icon(self) -> QIcon:
+        return QIcon(icon_path())
+
+    def shortHelpString(self) -> str:  # noqa: N802 - QGIS API name
+        return (
+            "Orthophotos from the scans of a solved project, as <code>python -m aerotri_core ortho</code> makes "
+            "them: each output pixel's ground position (from the DEM) is projected through the solved camera, "
+            "the same collinearity, refraction, lens distortion and inverse interior orientation the solver "
+            "uses, into the scan (<code>[photos] images</code>) and resampled there.<br><br>"
+            "<b>PROJECT</b>: the project file. <b>SOLUTION</b>: a run folder (the command line's <code>--out</code> "
+            "or <b>OUTPUT_FOLDER</b> of aerotri:triangulate).<br>"
+            "<b>DEM</b>: a raster layer in any CRS (a file GDAL reads); or <b>HEIGHT</b>, a constant height; "
+            "neither: a TIN through the solution's ground points.<br>"
+            "<b>GSD</b>: output pixel (m); 0 = a scan pixel on the ground. <b>RESAMPLING</b>: 0 bilinear, 1 cubic.<br>"
+            "<b>PHOTOS</b>: photo ids (comma or space separated); empty = all.<br>"
+            "<b>MOSAIC</b>: mosaic.tif (each pixel from the photo whose nadir is nearest) and seamlines; "
+            "<b>PER_PHOTO</b>: ortho_{photo}.tif each; <b>BALANCE</b>: gain balancing in the mosaic.<br>"
+            "<b>FIDUCIAL_MASK_MM</b>: radius left out around each fiducial mark.<br>"
+            "Outputs: GeoTIFF in the project CRS, tiled, compressed, with overviews and an alpha band."
+        )
+
+    def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name
+        self.addParameter(QgsProcessingParameterFile(
+            self.PROJECT, "Project file (TOML)", behavior=QgsProcessingParameterFile.File,
+            fileFilter="aerotri project (*.toml);;All files (*.*)"))
+        self.addParameter(QgsProcessingParameterFile(
+            self.SOLUTION, "Solution folder (a run's outputs, e.g. aerotri:triangulate OUTPUT_FOLDER)",
+            behavior=QgsProcessingParameterFile.Folder))
+        self.addParameter(QgsProcessingParameterRasterLayer(self.DEM, "DEM", optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.HEIGHT, "Constant height (m) when there is no DEM", QgsProcessingParameterNumber.Double,
+            optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.GSD, "Output pixel size (m; 0 = from the scan resolution and the photo scale)",
+            QgsProcessingParameterNumber.Double, defaultValue=0.0, minValue=0.0))
+        self.addParameter(QgsProcessingParameterEnum(self.RESAMPLING, "Resampling", options=RESAMPLING,
+                                                     defaultValue=0))
+        self.addParameter(QgsProcessingParameterString(self.PHOTOS, "Photos (empty: all)", optional=True))
+        self.addParameter(QgsProcessingParameterBoolean(self.MOSAIC, "Mosaic", defaultValue=True))
+        self.addParameter(QgsProcessingParameterBoolean(self.PER_PHOTO, "One orthophoto per photo",
+                                                        defaultValue=False))
+        self.addParameter(QgsProcessingParameterBoolean(self.BALANCE, "Gain balancing (mosaic)",
+                                                        defaultValue=False))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.FIDUCIAL_MASK_MM, "Radius masked around the fiducial marks (mm)",
+            QgsProcessingParameterNumber.Double, defaultValue=4.0, minValue=0.0))
+        self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, "Output folder"))
+        self.addOutput(QgsProcessingOutputRasterLayer(self.OUTPUT_MOSAIC, "Mosaic"))
+        self.addOutput(QgsProcessingOutputVectorLayer(self.OUTPUT_SEAMLINES, "Seamlines",
+                                                      QgsProcessing.TypeVectorPolygon))
+        self.addOutput(QgsProcessingOutputMultipleLayers(self.OUTPUT_PHOTOS, "Orthophotos of the photos"))
+        self.addOutput(QgsProcessingOutputNumber("GSD_M", "Output pixel size (m)"))
+
+    def processAlgorithm(self, parameters, context, feedback) -> dict[str, Any]:  # noqa: N802 - QGIS API name
+        try:
+            from .aerotri_core.ortho import OrthoRequest, orthorectify
+        except ImportError as exc:
+            raise QgsProcessingException(missing_dependency(exc)) from exc
+        dem_layer = self.parameterAsRasterLayer(parameters, self.DEM, context)
+        dem = None
+        if dem_layer is not None:
+            dem = dem_layer.source().split("|")[0]
+            if not os.path.isfile(dem):
+                raise QgsProcessingException(f"DEM: the layer {dem_layer.name()!r} is not a file GDAL reads ({dem})")
+        height = parameters.get(self.HEIGHT)
+        height = None if height in (None, "") else self.parameterAsDouble(parameters, self.HEIGHT, context)
+        gsd = self.parameterAsDouble(parameters, self.GSD, context) or None
+        photos = [p for p in re.split(r"[,\s]+", self.parameterAsString(parameters, self.PHOTOS, context) or "")
+                  if p]
+        out = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context) or tempfile.mkdtemp(prefix="aerotri_")
+        request = OrthoRequest(
+            project=self.parameterAsFile(parameters, self.PROJECT, context),
+            solution=self.parameterAsFile(parameters, self.SOLUTION, context), out_dir=out, dem=dem,
+            height_m=height, gsd_m=gsd, photos=photos or None,
+            per_photo=self.parameterAsBool(parameters, self.PER_PHOTO, context),
+            mosaic=self.parameterAsBool(parameters, self.MOSAIC, context),
+            balance=self.parameterAsBool(parameters, self.BALANCE, context),
+            resampling=RESAMPLING[self.parameterAsEnum(parameters, self.RESAMPLING, context)],
+            fiducial_mask_mm=self.parameterAsDouble(parameters, self.FIDUCIAL_MASK_MM, context))
+        last = {"message": None}
+
+        def progress(fraction: float, message: str) -> None:
+            feedback.setProgress(100.0 * max(0.0, min(1.0, fraction)))
+            if message != last["message"]:
+                last["message"] = message
+                feedback.pushInfo(message)
+
+        try:
+            res = orthorectify(request, progress=progress, cancel=feedback.isCanceled)
+        except AerotriError as exc:
+            raise QgsProcessingException(str(exc)) from exc
+        feedback.pushInfo(f"GSD {res.gsd_m:g} m; surface: {res.surface}")
+        for w in res.warnings:
+            feedback.pushInfo(f"warning: {w}")
+        results: dict[str, Any] = {self.OUTPUT_FOLDER: out, "GSD_M": res.gsd_m,
+                                   self.OUTPUT_PHOTOS: [str(p) for p in res.photo_rasters.values()]}
+        project = context.project()
+        loads = [(str(p), f"ortho {photo}", self.OUTPUT_PHOTOS) for photo, p in res.photo_rasters.items()]
+        if res.mosaic is not None:
+            results[self.OUTPUT_MOSAIC] = str(res.mosaic)
+            results[self.OUTPUT_SEAMLINES] = str(res.seamlines)
+            loads += [(str(res.mosaic), "orthophoto mosaic", self.OUTPUT_MOSAIC),
+                      (str(res.seamlines), "seamlines", self.OUTPUT_SEAMLINES)]
+        for path, name, output in loads:
+            context.addLayerToLoadOnCompletion(path, QgsProcessingContext.LayerDetails(name, project, output))
+        return results
