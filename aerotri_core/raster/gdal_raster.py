@@ -162,7 +162,7 @@ class RasterReader:
         """One window of an overview level: (bands × h × w array in the raster's type, valid h × w).
 
         The window may reach beyond the raster: the part outside is 0 and not valid. Nodata
-        values and a zero alpha are not valid either.
+        values, a zero alpha and a zero mask (GDAL's per-dataset mask band) are not valid either.
         """
         if level == 0:
             width, height = self.width, self.height
@@ -188,9 +188,14 @@ class RasterReader:
                     valid[sl] &= arr != nd
                 elif nd is not None:
                     valid[sl] &= ~np.isnan(arr)
+            first = self._band(self.bands[0], level)
+            flags = first.GetMaskFlags()
             if self.alpha_band is not None:
                 a = self._band(self.alpha_band, level).ReadAsArray(c0, r0, c1 - c0, r1 - r0)
                 valid[sl] &= a > 0
+            elif flags & gdal.GMF_PER_DATASET and not flags & (gdal.GMF_ALL_VALID | gdal.GMF_NODATA):
+                m = first.GetMaskBand().ReadAsArray(c0, r0, c1 - c0, r1 - r0)  # an internal/external mask
+                valid[sl] &= m > 0
         return out, valid
 
     def _band(self, b: int, level: int):
