@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import AerotriError
-from . import export, import_, run, simulate, validate
+from . import export, import_, ortho, run, simulate, validate
 
 # the command table: one line per command, in the order --help lists them
 COMMANDS = [
@@ -28,6 +28,7 @@ COMMANDS = [
     simulate,
     import_,
     export,
+    ortho,
 ]
 
 

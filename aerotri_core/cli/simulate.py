@@ -58,6 +58,33 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--evaluate", action="store_true",
                    help="also solve it with the strip method and the bundle and report the accuracy "
                         "against the truth (accuracy.json): what a flight plan will give")
+    g = p.add_argument_group("rendered scans (--render)")
+    g.add_argument("--render", action="store_true",
+                   help="also render the scans (scans/{photo}.tif), dem.tif and truth_ortho.tif, and rewrite the "
+                        "measurement tables in scan pixels")
+    g.add_argument("--scan-resolution-um", type=float, help="film scans: scan pixel on the film, µm (default 100)")
+    g.add_argument("--scan-orientations",
+                   help="comma list cycled over the photos: 0, 90, 180, 270 (the film turned counter-clockwise on "
+                        "the scanner), with 'm' for mirrored (emulsion down), e.g. 0,90,180m")
+    g.add_argument("--fiducial-style", choices=["cross", "dot", "cross_in_circle", "notch"],
+                   help="the fiducial marks drawn on film scans (default cross)")
+    g.add_argument("--grey-noise-dn", type=float, help="noise of the scans in grey values (default 3)")
+    g.add_argument("--dem-spacing-m", type=float, help="grid spacing of dem.tif, m (default 10)")
+
+
+RENDER_ARGS = ("scan_resolution_um", "scan_orientations", "fiducial_style", "grey_noise_dn", "dem_spacing_m")
+
+
+def render_options_from_args(args: argparse.Namespace):
+    """The :class:`RenderOptions` the arguments ask for; None without ``--render``."""
+    if not getattr(args, "render", False):
+        return None
+    from ..simulation.render import RenderOptions
+
+    values = {k: getattr(args, k) for k in RENDER_ARGS}
+    if values["scan_orientations"]:
+        values["scan_orientations"] = tuple(s.strip() for s in values["scan_orientations"].split(",") if s.strip())
+    return replace(RenderOptions(), **{k: v for k, v in values.items() if v is not None})
 
 
 def options_from_args(args: argparse.Namespace):
@@ -75,8 +102,13 @@ def execute(args: argparse.Namespace) -> int:
     from ..simulation.simulate import simulate
 
     options = options_from_args(args)
+    render_options = render_options_from_args(args)
     try:
         res = simulate(options, args.out)
+        if render_options is not None:
+            from ..simulation.render import render
+
+            render(res, options, render_options)
     except AerotriError as exc:  # the simulator's own message, as it has always been printed
         print(str(exc), file=sys.stderr)
         return exc.exit_code

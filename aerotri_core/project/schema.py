@@ -27,6 +27,7 @@ SECTIONS: dict[str, frozenset[str]] = {
     "strips": STRIP_KEYS,  # an array of strip tables
     "measurements": frozenset({"image_points", "fiducial_marks", "photos"}),
     "control": frozenset({"file"}),
+    "photos": frozenset({"images"}),  # the scans: a path pattern with {photo}
     "corrections": frozenset({"refraction", "earth_curvature"}),
     "weights": frozenset({"image_um", "control_xy_m", "control_h_m", "gnss_xy_m", "gnss_h_m", "imu_deg"}),
     "adjustment": frozenset({"polynomial_degree", "reject_blunders", "max_iterations", "robust",

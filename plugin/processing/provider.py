@@ -7,6 +7,7 @@ from qgis.PyQt.QtCore import QCoreApplication
 from qgis.PyQt.QtGui import QIcon
 
 from ..paths import icon_path
+from .orthorectify import OrthorectifyAlgorithm
 from .triangulate import TriangulateAlgorithm
 from .triangulate_layer_control import TriangulateLayerControlAlgorithm
 
@@ -32,3 +33,4 @@ class AerotriProvider(QgsProcessingProvider):
     def loadAlgorithms(self) -> None:  # noqa: N802 - QGIS API name
         self.addAlgorithm(TriangulateAlgorithm())
         self.addAlgorithm(TriangulateLayerControlAlgorithm())
+        self.addAlgorithm(OrthorectifyAlgorithm())
