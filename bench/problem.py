@@ -39,8 +39,8 @@ def prepare(project_path) -> tuple[BundleProblem, BundleStart, dict]:
     from aerotri_core import pipeline
     from aerotri_core.bundle.link import problem_from, start_from
     from aerotri_core.geometry.frames import LocalFrame, project_origin
-    from aerotri_core.project import read_project
     from aerotri_core.imaging.refine import refine
+    from aerotri_core.project import read_project
 
     project = read_project(project_path, "bundle")
     refined = refine(project)

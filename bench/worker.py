@@ -65,8 +65,8 @@ def generate(spec: dict) -> dict:
 def strip(spec: dict) -> dict:
     """pipeline.run(method="strip"), the relative-orientation stage split into its parts."""
     from aerotri_core import pipeline
-    from aerotri_core.elassal import relative
     from aerotri_core.elassal import cantilever as strip_mod
+    from aerotri_core.elassal import relative
 
     timers = {"relative_orientation": 0.0, "model_coordinates": 0.0}
 

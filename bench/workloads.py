@@ -11,8 +11,9 @@ area), photo scale 1:10 000.
   (the von Gruber points: ≈ 30 image points per photo), control along the block's edges
   (``control="edges"``).
 
-The simulator accepts at most 999 photos a strip (``SimOptions`` validation); for the
-1000-photo strip the bench validates a copy with 999 and simulates the options unchanged.
+The simulator accepts at most 999 photos a strip and 99 strips (``SimOptions`` validation); for
+the 1000-photo strip and the 100 × 100 block the bench validates a copy within those limits and
+simulates the options unchanged.
 """
 
 from __future__ import annotations
@@ -88,13 +89,14 @@ def select(quick: bool, only: list[str] | None) -> list[Workload]:
 
 @contextlib.contextmanager
 def long_strips():
-    """Let the simulator fly strips of more than 999 photos (its validation only; same physics)."""
+    """Let the simulator fly strips of more than 999 photos and blocks of more than 99 strips (its
+    validation only; same physics)."""
     from aerotri_core.simulation import simulate as sim
 
     original = sim._check
 
     def check(o):
-        return original(replace(o, n_photos=min(o.n_photos, 999)))
+        return original(replace(o, n_photos=min(o.n_photos, 999), n_strips=min(o.n_strips, 99)))
 
     sim._check = check
     try:
