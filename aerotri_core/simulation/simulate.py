@@ -368,23 +368,28 @@ def _control(o, every_k, strip, kind, station, slot, seen, block_along, block_ac
 
 
 def _check_layout(o, photo_ids, photo_strip, obs_photo, obs_point, n_points) -> None:
-    """Every model ≥ 9 common points, every triple ≥ 3, neighbouring strips share points."""
-    seen = np.zeros((len(photo_ids), n_points), bool)
-    seen[obs_photo, obs_point] = True
+    """Every model ≥ 9 common points, every triple ≥ 3, neighbouring strips share points.
+
+    ``obs_photo`` ascending (the points of photo i are a contiguous run): no photos × points
+    matrix, so any block size fits in memory."""
+    bounds = np.searchsorted(obs_photo, np.arange(len(photo_ids) + 1))
+    sees = [np.unique(obs_point[bounds[i]:bounds[i + 1]]) for i in range(len(photo_ids))]
     for i in range(len(photo_ids) - 1):
         if photo_strip[i] != photo_strip[i + 1]:
             continue
-        common = int(np.sum(seen[i] & seen[i + 1]))
+        pair = np.intersect1d(sees[i], sees[i + 1], assume_unique=True)
+        common = int(pair.size)
         if common < 9:
             raise InputError(f"simulate: model {photo_ids[i]}-{photo_ids[i + 1]} has only {common} common "
                              "points (need 9): raise overlap or points_per_model, or lower tilt_deg")
         if i + 2 < len(photo_ids) and photo_strip[i + 2] == photo_strip[i]:
-            triple = int(np.sum(seen[i] & seen[i + 1] & seen[i + 2]))
+            triple = int(np.intersect1d(pair, sees[i + 2], assume_unique=True).size)
             if triple < 3:
                 raise InputError(f"simulate: photos {photo_ids[i]}-{photo_ids[i + 2]} share only {triple} "
                                  "points (need 3): raise overlap, lower tilt_deg or try another seed")
+    strip_of_obs = np.asarray(photo_strip)[obs_photo]
     for s in range(o.n_strips - 1):
-        both = int(np.sum(seen[photo_strip == s].any(0) & seen[photo_strip == s + 1].any(0)))
+        both = int(np.intersect1d(obs_point[strip_of_obs == s], obs_point[strip_of_obs == s + 1]).size)
         if both < 3:
             raise InputError(f"simulate: strips S{s + 1} and S{s + 2} share only {both} points: raise sidelap")
 
@@ -444,11 +449,22 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
     xyz = ecef_from_geodetic(lat, lon, heights, a_m, flat)
 
     # 3. collinearity in ECEF: q ∝ A R_enu_from_ecef(camera) (X − C); x = −f qx/qz, y = −f qy/qz
-    q = np.einsum("mij,mpj->mpi", r_image_from_ecef, xyz[None, :, :] - cam_xyz[:, None, :])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ideal = -o.focal_length_mm * q[..., :2] / q[..., 2:3]
-    inside = (q[..., 2] < 0) & (np.abs(ideal[..., 0]) <= half_x_mm) & (np.abs(ideal[..., 1]) <= half_y_mm)
-    seen = inside.sum(axis=0) >= 2
+    # in chunks of photos (at most ~4 M photo-point pairs at a time): memory linear in the block
+    hit_photo, hit_point, hit_xy = [], [], []
+    step = max(1, int(4e6 // max(len(xyz), 1)))
+    for a in range(0, n_cam, step):
+        b = min(n_cam, a + step)
+        q = np.einsum("mij,mpj->mpi", r_image_from_ecef[a:b], xyz[None, :, :] - cam_xyz[a:b, None, :])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ideal = -o.focal_length_mm * q[..., :2] / q[..., 2:3]
+        inside = (q[..., 2] < 0) & (np.abs(ideal[..., 0]) <= half_x_mm) & (np.abs(ideal[..., 1]) <= half_y_mm)
+        pp, jj = np.nonzero(inside)
+        hit_photo.append(pp + a)
+        hit_point.append(jj)
+        hit_xy.append(ideal[pp, jj])
+    hit_photo, hit_point = np.concatenate(hit_photo), np.concatenate(hit_point)
+    hit_xy = np.concatenate(hit_xy).reshape(-1, 2)
+    seen = np.bincount(hit_point, minlength=len(xyz)) >= 2
     xyz_idx, check_idx = _control(o, every_k, strip, kind, station, slot, seen, along, strip * spacing_m + across,
                                   base_m, spacing_m, across_mm * to_m)
     keep = np.flatnonzero(seen)
@@ -456,10 +472,11 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
     new_index = np.full(strip.size, -1)
     new_index[keep] = np.arange(keep.size)
     point_ids = [str(j + 1) for j in range(keep.size)]
-    inside = inside[:, keep]
-    obs_photo, obs_point = np.nonzero(inside)
+    sel = np.flatnonzero(seen[hit_point])
+    obs_photo, obs_point = hit_photo[sel], new_index[hit_point[sel]]
+    by = np.lexsort((obs_point, obs_photo))  # photo by photo, points by their new index
+    obs_photo, obs_point, xy = obs_photo[by], obs_point[by], hit_xy[sel][by]
     _check_layout(o, photo_ids, photo_strip, obs_photo, obs_point, keep.size)
-    xy = ideal[:, keep][obs_photo, obs_point]
 
     # 4. camera effects in physical order, then the measuring instrument, then noise
     xy, camera_toml, fid_rows = _observe(o, xy, obs_photo, photo_ids, cam_h_m, rng)
