@@ -14,8 +14,21 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .model import (IO_MODELS, Camera, CameraKind, Control, ControlType, FiducialMarks, ImagePoints, Options,
-                    PhotoInfo, Project, Strip, Weights, group_rows)
+from .model import (
+    IO_MODELS,
+    Camera,
+    CameraKind,
+    Control,
+    ControlType,
+    FiducialMarks,
+    ImagePoints,
+    Options,
+    PhotoInfo,
+    Project,
+    Strip,
+    Weights,
+    group_rows,
+)
 from .tables import read_table
 
 if sys.version_info >= (3, 11):
@@ -292,32 +305,83 @@ def _read_photos(base: Path, meas: _Section, cameras: dict[str, Camera]) -> Phot
 
 
 def _read_image_points(path: Path) -> ImagePoints:
-    t = read_table(path, ["photo", "point", "x", "y"], "image points")
-    n = len(t.rows)
+    """The image points by column (no Python object per row); the error is the one the first
+    offending row gives, checked in the order photo, point, x, y, sigma, duplicate."""
+    t = read_table(path, ["photo", "point", "x", "y"], "image points", numeric=("x", "y", "sigma"),
+                   keep=("photo", "point", "x", "y", "sigma"))
+    n = len(t)
     if n == 0:
         raise InputError(f"{path.name}: no image points")
-    photo = np.empty(n, dtype=object)
-    point = np.empty(n, dtype=object)
-    xy = np.empty((n, 2))
-    sigma = np.full(n, np.nan)
     has_sigma = "sigma" in t.columns
+    photo, point = t.column_text("photo"), t.column_text("point")
+    sigma = t.number_columns["sigma"].values if has_sigma else np.full(n, np.nan)
+    # (row, check): the first failing row of each check; the smallest wins, then the check order
+    first: list[tuple[int, int]] = []
+    for order, k in enumerate((t.first_empty_text("photo"), t.first_empty_text("point"),
+                               t.first_bad_number("x"), t.first_bad_number("y"),
+                               t.first_bad_number("sigma", required=False) if has_sigma else None)):
+        if k is not None:
+            first.append((k, order))
+    if has_sigma:
+        nonpositive = np.flatnonzero(sigma <= 0)
+        if nonpositive.size:
+            first.append((int(nonpositive[0]), 5))
+    dup = _first_repeat(photo, point)
+    if dup is not None:
+        first.append((dup[0], 6))
+    if first:
+        i, check = min(first)
+        if check == 0:
+            t.text(i, "photo")
+        if check == 1:
+            t.text(i, "point")
+        if check in (2, 3):
+            t.number(i, "xy"[check - 2])
+        if check == 4:
+            t.number(i, "sigma", required=False)
+        if check == 5:
+            raise InputError(f"{t.where(i)}: sigma must be positive, got {sigma[i]}")
+        raise InputError(
+            f"{t.where(i)}: point {str(point[i])!r} on photo {str(photo[i])!r} is measured twice "
+            f"(also line {int(t.lines[dup[1]])})"
+        )
+    xy = np.column_stack([t.number_columns["x"].values, t.number_columns["y"].values])
+    # numpy strings as before (which drop trailing NULs; no copy when they are numpy strings already)
+    return ImagePoints(photo=np.asarray(photo, dtype=str), point=np.asarray(point, dtype=str), xy=xy, sigma=sigma,
+                       where=t.where_all())
+
+
+def _first_repeat(photo: np.ndarray, point: np.ndarray) -> tuple[int, int] | None:
+    """(row, earlier row) of the first row whose (photo, point) pair came before, or None.
+
+    A 64-bit hash of each pair (over the code points of the numpy strings, no Python object
+    per row) finds the candidates; the exact comparison is made among those only."""
+    h = np.zeros(len(photo), np.uint64)
+    with np.errstate(over="ignore"):
+        for ids in (photo, point):
+            if ids.dtype.kind == "U" and ids.dtype.itemsize:
+                codes = ids.view(np.uint32).reshape(len(ids), -1)
+                for k in range(codes.shape[1]):
+                    h = h * np.uint64(1000003) + codes[:, k]
+            else:  # object arrays (ids with NUL characters): Python's hash, still exact below
+                h = h * np.uint64(1000003) + np.array([hash(x) & 0xFFFFFFFF for x in ids], np.uint64)
+            h = h * np.uint64(0x9E3779B97F4A7C15) + np.uint64(7)  # separates photo from point
+    order = np.argsort(h, kind="stable")
+    hs = h[order]
+    same = hs[1:] == hs[:-1]
+    if not same.any():
+        return None
+    cand = np.zeros(len(h), bool)
+    cand[order[1:][same]] = True
+    cand[order[:-1][same]] = True
+    rows = np.flatnonzero(cand)  # ascending: the row order is kept
     seen: dict[tuple[str, str], int] = {}
-    for i in range(n):
-        photo[i], point[i] = t.text(i, "photo"), t.text(i, "point")
-        xy[i] = t.number(i, "x"), t.number(i, "y")
-        if has_sigma:
-            sigma[i] = t.number(i, "sigma", required=False)
-            if sigma[i] <= 0:
-                raise InputError(f"{t.where(i)}: sigma must be positive, got {sigma[i]}")
-        key = (photo[i], point[i])
+    for r in rows.tolist():
+        key = (str(photo[r]), str(point[r]))
         if key in seen:
-            raise InputError(
-                f"{t.where(i)}: point {point[i]!r} on photo {photo[i]!r} is measured twice "
-                f"(also line {t.lines[seen[key]]})"
-            )
-        seen[key] = i
-    return ImagePoints(photo=photo.astype(str), point=point.astype(str), xy=xy, sigma=sigma,
-                       where=[t.where(i) for i in range(n)])
+            return r, seen[key]
+        seen[key] = r
+    return None
 
 
 def _read_fiducials(path: Path) -> FiducialMarks:
