@@ -64,6 +64,37 @@ def prepare(project_path) -> tuple[BundleProblem, BundleStart, dict]:
     return prob, start, meta
 
 
+def truth_start(project_path, prob: BundleProblem, fallback: BundleStart) -> BundleStart:
+    """The simulation's truth (truth_photos.csv, truth_points.csv beside the project) in the
+    bundle's local frame, as start values; ``fallback``'s where the truth lacks a photo or point."""
+    import csv
+
+    from aerotri_core.geometry.frames import LocalFrame, project_origin
+    from aerotri_core.project import read_project
+
+    project = read_project(project_path, "bundle")
+    frame = LocalFrame(project.crs, project_origin(project.control.enh))
+    base = Path(project_path).parent
+
+    def rows(name):
+        with open(base / name, newline="") as fh:
+            return {r["photo" if "photo" in r else "point"]: r for r in csv.DictReader(fh)}
+
+    photos, points = rows("truth_photos.csv"), rows("truth_points.csv")
+    c, ang, x = fallback.photo_xyz_m.copy(), fallback.photo_angles_rad.copy(), fallback.points_m.copy()
+    ip = [i for i, p in enumerate(prob.photo_ids) if p in photos]
+    if ip:
+        enh = np.array([[float(photos[prob.photo_ids[i]][k]) for k in ("E", "N", "H")] for i in ip])
+        c[ip] = frame.local_from_crs(enh)
+        ang[ip] = np.radians([[float(photos[prob.photo_ids[i]][k]) for k in ("omega_deg", "phi_deg", "kappa_deg")]
+                              for i in ip])
+    jp = [j for j, q in enumerate(prob.point_ids) if q in points]
+    if jp:
+        x[jp] = frame.local_from_crs(np.array([[float(points[prob.point_ids[j]][k]) for k in ("E", "N", "H")]
+                                               for j in jp]))
+    return BundleStart(c, ang, x)
+
+
 _ARRAYS = ("focal_mm", "obs_photo", "obs_point", "obs_xy_mm", "obs_sigma_mm", "obs_group", "ctrl_point",
            "ctrl_xyz_m", "ctrl_sigma_m")
 

@@ -25,7 +25,9 @@ from .workloads import Workload, select
 
 ROOT = Path(__file__).resolve().parents[1]
 REL = 1e-6  # "the same final cost": within this, relative
-SOLVERS = ("pycolmap", "scipy", "scipy_analytic", "scipy_defaults")
+SOLVERS = ("pycolmap", "scipy", "scipy_analytic", "scipy_defaults", "scipy_truth")
+COMPARE_MAX_PHOTOS = 2000  # above: no scipy / pycolmap (scipy needs ~2 GiB at 1600 photos, growing faster)
+READ_ROWS = {"full": 2_000_000, "quick": 200_000}
 
 
 def log(msg: str) -> None:
@@ -110,7 +112,8 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
     log(f"  {w.name}: simulated {gen['photos']} photos, {gen['observations']} image points in "
         f"{gen['seconds']:.1f} s; pipeline with the bundle")
     npz = str(data / f"{w.name}.npz")
-    bp = run("bundle_pipeline", {"project": gen["project"], "npz": npz, "repeat": args.repeat})
+    bp = run("bundle_pipeline", {"project": gen["project"], "npz": npz,
+                                 "repeat": 1 if gen["photos"] > COMPARE_MAX_PHOTOS else args.repeat})
     entry = {"name": w.name, "kind": "block", "photos": gen["photos"], "generate": gen,
              "load_average": [round(x, 2) for x in os.getloadavg()]}
     if "error" in bp:
@@ -121,6 +124,27 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
                  iteration_seconds=bp["iteration_seconds"], covariance_seconds=bp["covariance_seconds"],
                  iterations=bp["iterations"], pipeline_cost=bp["cost"], peak_mib=bp["peak_mib"],
                  rss_peak_mib=bp["rss_peak_mib"], traced_peak_mib=bp.get("traced_peak_mib"))
+    big = gen["photos"] > COMPARE_MAX_PHOTOS
+    reps = 1 if big else args.repeat
+    log(f"  {w.name}: the command line end to end, with and without the report")
+    out_dir = str(data / f"{w.name}-out")
+    cli = {"with_report": run("cli", {"project": gen["project"], "out": out_dir, "report": True, "repeat": reps}),
+           "without_report": run("cli", {"project": gen["project"], "out": out_dir + "-noreport", "report": False,
+                                         "repeat": reps})}
+    shutil.rmtree(out_dir, ignore_errors=True)
+    shutil.rmtree(out_dir + "-noreport", ignore_errors=True)
+    a_s, b_s = cli["with_report"].get("seconds"), cli["without_report"].get("seconds")
+    cli["report_share"] = (a_s - b_s) / a_s if a_s and b_s else None
+    entry["cli"] = cli
+    if "scipy_truth" not in args.skip and not big:
+        log(f"  {w.name}: scipy least_squares from the truth (defaults, limit {args.scipy_limit_s:g} s)")
+        entry["scipy_truth"] = run("scipy_truth", {"npz": npz, "project": gen["project"],
+                                                   "time_limit_s": args.scipy_limit_s},
+                                   timeout=args.scipy_limit_s * 3 + 600)
+    if big:
+        log(f"  {w.name}: more than {COMPARE_MAX_PHOTOS} photos: aerotri alone, no scipy / pycolmap")
+        entry["compared"] = False
+        return entry
     log(f"  {w.name}: aerotri on problems W and F")
     a = run("aerotri", {"npz": npz, "repeat": args.repeat})
     af = run("aerotri_fixed", {"npz": npz, "repeat": args.repeat})
@@ -164,6 +188,12 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
     # the prepared problem is the pipeline's: aerotri's cost on it equals the pipeline's bundle cost
     entry["prepared_vs_pipeline_cost_rel"] = _rel(a.get("cost"), bp.get("cost"))
     return entry
+
+
+def run_read(run: Runner, rows: int, data: Path) -> dict:
+    log(f"bench: reading an image-point file of {rows} rows")
+    out = run("read_rows", {"csv": str(data / "read_rows.csv"), "rows": rows})
+    return {"name": f"read{rows}", "kind": "read", **out}
 
 
 # ------------------------------------------------------------------------------ printout
@@ -325,6 +355,35 @@ def report(results: dict) -> str:
                    "same cost); "
                    "tol colmap = COLMAP's own tolerances, tight = 1e-12")
         out.append("")
+    with_cli = [e for e in blocks if e.get("cli")]
+    if with_cli:
+        out.append("End to end: `python -m aerotri_core run PROJECT --out DIR --method bundle` in a fresh process "
+                   "(seconds, best of the repeats; report share = (with − without) / with; rss = the child's peak); "
+                   "scipy least_squares started from the truth, scipy's defaults (jac_sparsity + finite "
+                   "differences), stopping by itself")
+        rows = []
+        for e in with_cli:
+            c = e["cli"]
+            w, wo = c.get("with_report") or {}, c.get("without_report") or {}
+            st = e.get("scipy_truth") or {}
+            ratio = st["seconds"] / w["seconds"] if st.get("seconds") and w.get("seconds") else None
+            rel = _rel(st.get("cost"), e.get("pipeline_cost"))
+            rows.append([e["name"], e["photos"], _f(w.get("seconds")), _f(wo.get("seconds")),
+                         _f(c.get("report_share") * 100 if c.get("report_share") is not None else None, "{:.1f} %"),
+                         _f(w.get("rss_peak_mib"), "{:.0f}"), _f(wo.get("rss_peak_mib"), "{:.0f}"),
+                         _f(st.get("seconds")), _f(rel, "{:+.1e}"), _f(ratio, "{:.2f}×")])
+        out.append(table(rows, ["workload", "photos", "with report s", "without s", "report", "rss MiB",
+                                "rss w/o MiB", "scipy-truth s", "Δcost", "scipy/aerotri"]))
+        out.append("  Δcost = (scipy's final cost − the pipeline bundle's) / the pipeline bundle's; "
+                   "scipy/aerotri = scipy's seconds over aerotri's whole command line with the report")
+        out.append("")
+    reads = [e for e in results["workloads"] if e["kind"] == "read" and "error" not in e]
+    for e in reads:
+        out.append(f"Reading image points: {e['rows']} rows, {e['file_mib']:.1f} MiB file: {e['seconds']:.2f} s, "
+                   f"peak RSS growth {e['peak_mib']:.0f} MiB ({e['peak_per_file']:.2f}× the file, "
+                   f"{e['peak_mib_per_million_rows']:.0f} MiB per 1 M rows), tracemalloc peak "
+                   f"{e['traced_peak_mib']:.0f} MiB ({e['traced_per_file']:.2f}×)")
+        out.append("")
     goals = results.get("goals") or {}
     if goals:
         out.append("Goals")
@@ -336,6 +395,32 @@ def report(results: dict) -> str:
 
 def goals(results: dict) -> dict:
     g = {}
+    blocks_cli = [e for e in results["workloads"] if e["kind"] == "block" and (e.get("cli") or {}).get("with_report")]
+    for e in blocks_cli:
+        st, w = e.get("scipy_truth") or {}, e["cli"]["with_report"]
+        if e["photos"] == 900 and st.get("seconds") and w.get("seconds"):
+            ratio = st["seconds"] / w["seconds"]
+            g["cli_vs_scipy_truth"] = {"goal": f"{e['name']}: the command line end to end, report included, faster "
+                                               "than scipy least_squares started from the truth (aim ≥ 3×)",
+                                       "met": bool(ratio > 1.0),
+                                       "detail": f"aerotri {w['seconds']:.2f} s, scipy {st['seconds']:.2f} s: "
+                                                 f"{ratio:.2f}×{' (≥ 3×)' if ratio >= 3 else ''}"}
+    shares = [(e["name"], e["cli"].get("report_share")) for e in blocks_cli if e["cli"].get("report_share") is not None]
+    if shares:
+        worst = max(shares, key=lambda x: x[1])
+        g["report_share"] = {"goal": "the report under 15 % of the command line's time", "met": worst[1] < 0.15,
+                             "detail": ", ".join(f"{n} {v * 100:.1f} %" for n, v in shares)}
+    for e in blocks_cli:
+        if e["photos"] >= 10000:
+            pk = max(e["cli"]["with_report"].get("rss_peak_mib") or 0, e.get("rss_peak_mib") or 0)
+            g["memory_10000"] = {"goal": f"{e['name']}: solved end to end with peak memory < 8 GiB",
+                                 "met": pk < 8192, "detail": f"peak RSS {pk:.0f} MiB (command line with the report)"}
+    for e in results["workloads"]:
+        if e["kind"] == "read" and "error" not in e:
+            g["read_memory"] = {"goal": f"{e['rows']} image rows read within 4× the file size",
+                                "met": e["peak_per_file"] <= 4.0,
+                                "detail": f"{e['peak_mib']:.0f} MiB for a {e['file_mib']:.0f} MiB file "
+                                          f"({e['peak_per_file']:.2f}×; tracemalloc {e['traced_per_file']:.2f}×)"}
     fit = results.get("strip_linearity")
     if fit:
         g["strip_linear"] = {"goal": "strip pipeline time linear in the number of photos", "met": fit["linear"],
@@ -345,35 +430,42 @@ def goals(results: dict) -> dict:
     blocks = [e for e in results["workloads"] if e["kind"] == "block" and "solvers" in e]
     if blocks:
         e = max(blocks, key=lambda x: x["photos"])
-        a, s = e["solvers"]["aerotri"], e["solvers"].get("scipy")
-        if s and "error" not in s and a.get("seconds"):
-            ratio = s["seconds"] / a["seconds"]
-            reached = s.get("stopped_by") == "target"
-            met = True if ratio >= 10 else (False if reached else None)  # capped: the true ratio is larger
-            why = ("scipy reached the same cost" if reached else
-                   f"scipy capped at {s['seconds']:.0f} s with cost {_f(_rel(s['cost'], a['cost']), '{:+.1e}')} "
-                   "relative "
-                   "above aerotri's: the true ratio is larger")
-            g["scipy_10x"] = {"goal": f"{e['name']}: the same final cost ≥ 10× faster than scipy least_squares",
-                              "met": met, "detail": f"{ratio:.0f}× ({why})"}
-        af, c = e["solvers"]["aerotri_fixed"], e["solvers"].get("pycolmap") or {}
-        if c.get("available") and "error" not in c and c.get("seconds"):
-            r = af["seconds"] / c["seconds"]
-            same = abs(_rel(c["cost"], af["cost"])) <= REL
-            g["pycolmap_2x"] = {"goal": f"{e['name']}: within 2× of pycolmap", "met": bool(r <= 2.0 and same),
-                                "detail": f"aerotri {af['seconds']:.2f} s, pycolmap {c['seconds']:.2f} s: "
-                                          f"aerotri takes {r:.2f}× pycolmap's time; costs "
-                                          f"{'agree' if same else 'DIFFER'} "
-                                          f"({_f(_rel(c['cost'], af['cost']), '{:+.1e}')})"}
-        else:
-            g["pycolmap_2x"] = {"goal": f"{e['name']}: within 2× of pycolmap", "met": None,
-                                "detail": "pycolmap not available"}
-        pk = max(e.get("peak_mib") or 0, a.get("peak_mib") or 0, e.get("traced_peak_mib") or 0)
-        g["memory"] = {"goal": f"{e['name']}: peak memory < 2 GiB", "met": pk < 2048,
-                       "detail": f"pipeline with the bundle: ru_maxrss growth {e.get('peak_mib')} MiB, "
-                                 "tracemalloc peak "
-                                 f"{e.get('traced_peak_mib')} MiB, whole process {e.get('rss_peak_mib')} MiB; "
-                                 f"adjust alone {a.get('peak_mib')} / {a.get('traced_peak_mib')} MiB"}
+        g.update(_solver_goals(e))
+    return g
+
+
+def _solver_goals(e: dict) -> dict:
+    """The goals of the solver comparison on the largest compared block."""
+    g = {}
+    a, s = e["solvers"]["aerotri"], e["solvers"].get("scipy")
+    if s and "error" not in s and a.get("seconds"):
+        ratio = s["seconds"] / a["seconds"]
+        reached = s.get("stopped_by") == "target"
+        met = True if ratio >= 10 else (False if reached else None)  # capped: the true ratio is larger
+        why = ("scipy reached the same cost" if reached else
+               f"scipy capped at {s['seconds']:.0f} s with cost {_f(_rel(s['cost'], a['cost']), '{:+.1e}')} "
+               "relative "
+               "above aerotri's: the true ratio is larger")
+        g["scipy_10x"] = {"goal": f"{e['name']}: the same final cost ≥ 10× faster than scipy least_squares",
+                          "met": met, "detail": f"{ratio:.0f}× ({why})"}
+    af, c = e["solvers"]["aerotri_fixed"], e["solvers"].get("pycolmap") or {}
+    if c.get("available") and "error" not in c and c.get("seconds"):
+        r = af["seconds"] / c["seconds"]
+        same = abs(_rel(c["cost"], af["cost"])) <= REL
+        g["pycolmap_2x"] = {"goal": f"{e['name']}: within 2× of pycolmap", "met": bool(r <= 2.0 and same),
+                            "detail": f"aerotri {af['seconds']:.2f} s, pycolmap {c['seconds']:.2f} s: "
+                                      f"aerotri takes {r:.2f}× pycolmap's time; costs "
+                                      f"{'agree' if same else 'DIFFER'} "
+                                      f"({_f(_rel(c['cost'], af['cost']), '{:+.1e}')})"}
+    else:
+        g["pycolmap_2x"] = {"goal": f"{e['name']}: within 2× of pycolmap", "met": None,
+                            "detail": "pycolmap not available"}
+    pk = max(e.get("peak_mib") or 0, a.get("peak_mib") or 0, e.get("traced_peak_mib") or 0)
+    g["memory"] = {"goal": f"{e['name']}: peak memory < 2 GiB", "met": pk < 2048,
+                   "detail": f"pipeline with the bundle: ru_maxrss growth {e.get('peak_mib')} MiB, "
+                             "tracemalloc peak "
+                             f"{e.get('traced_peak_mib')} MiB, whole process {e.get('rss_peak_mib')} MiB; "
+                             f"adjust alone {a.get('peak_mib')} / {a.get('traced_peak_mib')} MiB"}
     return g
 
 
@@ -392,6 +484,8 @@ def _commit() -> str | None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.run", description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
+    ap.add_argument("--big", action="store_true", help="also the 100 × 100 block (10 000 photos; many minutes)")
+    ap.add_argument("--no-read", action="store_true", help="leave out the reading benchmark (2 M image rows)")
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
                     help="workload(s) to run: strip250 … block40x40, or strip / block, or stripN / blockAxB "
                          "(repeatable, comma-separated)")
@@ -413,7 +507,7 @@ def main(argv: list[str] | None = None) -> int:
     args.repeat = args.repeat or (1 if args.quick else 3)
     args.scipy_limit_s = args.scipy_limit_s or (20.0 if args.quick else 300.0)
     only = [n for item in args.only for n in item.split(",") if n]
-    todo = select(args.quick, only)
+    todo = select(args.quick, only, big=args.big)
     if args.openblas_coretype:  # before anything loads numpy (pycolmap does), for the description too
         os.environ["OPENBLAS_CORETYPE"] = args.openblas_coretype
     colmap = None if "pycolmap" in args.skip else ensure_requirements(not args.no_install)
@@ -441,6 +535,8 @@ def main(argv: list[str] | None = None) -> int:
             log(f"bench: {w.name}")
             entry = run_strip(w, run, args, data) if w.kind == "strip" else run_block(w, run, args, data, colmap)
             results["workloads"].append(entry)
+        if not args.no_read and not only:
+            results["workloads"].append(run_read(run, READ_ROWS["quick" if args.quick else "full"], data))
     finally:
         shutil.rmtree(work / "data" if not args.keep else work / "_none", ignore_errors=True)
         shutil.rmtree(work, ignore_errors=True)

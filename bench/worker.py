@@ -208,7 +208,81 @@ def pycolmap(spec: dict) -> dict:
     return {**main, "available": True, "version": colmap_ba.available(), "variants": variants, **peak.result()}
 
 
-TASKS = {f.__name__: f for f in (generate, strip, bundle_pipeline, aerotri, aerotri_fixed, scipy, pycolmap)}
+_NO_REPORT = ("import sys; sys.modules['aerotri_core.report.html'] = None\n"  # write_outputs' own fallback
+              "from aerotri_core.cli.main import main\nraise SystemExit(main(sys.argv[1:]))")
+
+
+def cli(spec: dict) -> dict:
+    """``python -m aerotri_core run PROJECT --out DIR --method bundle`` end to end in a child process
+    (interpreter start, imports, every stage, every output file); ``report: false`` runs the same
+    command line without report.html (the core's fallback when the report module cannot be
+    imported). Wall seconds (best of ``repeat``) and the child's peak RSS."""
+    import subprocess
+
+    cmd = [sys.executable] + (["-m", "aerotri_core"] if spec["report"] else ["-c", _NO_REPORT])
+    cmd += ["run", spec["project"], "--out", spec["out"], "--method", spec.get("method", "bundle"), "--quiet"]
+    runs = []
+    for _ in range(spec.get("repeat", 1)):
+        t0 = time.perf_counter()
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        seconds = time.perf_counter() - t0
+        if r.returncode != 0:
+            raise RuntimeError(f"exit {r.returncode}: {(r.stderr or r.stdout)[-2000:]}")
+        runs.append(seconds)
+    rep = json.loads((Path(spec["out"]) / "report.json").read_text())
+    html = Path(spec["out"]) / "report.html"
+    return {"seconds": min(runs), "all_seconds": runs, "report": spec["report"],
+            "rss_peak_mib": round(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0, 1),
+            "timings_s": rep.get("timings_s"), "report_html_bytes": html.stat().st_size if spec["report"] else None}
+
+
+def read_rows(spec: dict) -> dict:
+    """Reading an image-point file of ``rows`` rows (written here, like the simulator's): seconds,
+    peak RSS growth and tracemalloc peak, per 1 M rows and relative to the file size."""
+    import numpy as np
+
+    from aerotri_core.project.reader import _read_image_points
+
+    path, n = Path(spec["csv"]), int(spec["rows"])
+    rng = np.random.default_rng(1)
+    with open(path, "w") as fh:
+        fh.write("photo,point,x,y\n")
+        for a in range(0, n, 200_000):
+            k = np.arange(a, min(n, a + 200_000))
+            photo, point = 1001 + k // 30, (k // 30) * 7 + k % 30 + 1
+            xy = rng.uniform(-110.0, 110.0, (len(k), 2))
+            fh.write("".join(f"{p},{q},{x:.6f},{y:.6f}\n" for p, q, x, y in
+                             zip(photo.tolist(), point.tolist(), xy[:, 0].tolist(), xy[:, 1].tolist())))
+    file_mib = path.stat().st_size / 1024**2
+    peak = Peak()
+    t0 = time.perf_counter()
+    ip = _read_image_points(path)
+    seconds = time.perf_counter() - t0
+    assert len(ip.xy) == n
+    del ip
+    mem = peak.result()
+    traced = traced_peak_mib(lambda: _read_image_points(path))
+    path.unlink()
+    return {"rows": n, "file_mib": round(file_mib, 1), "seconds": seconds, **mem, "traced_peak_mib": traced,
+            "peak_per_file": round(mem["peak_mib"] / file_mib, 2),
+            "peak_mib_per_million_rows": round(mem["peak_mib"] / (n / 1e6), 1),
+            "traced_per_file": round(traced / file_mib, 2)}
+
+
+def scipy_truth(spec: dict) -> dict:
+    """scipy least_squares (finite differences on the sparsity pattern, scipy's defaults: it stops
+    by itself) started from the simulation's truth — the best start any solver can have."""
+    from . import problem, scipy_ba
+
+    prob, start, _ = problem.load(Path(spec["npz"]))
+    truth = problem.truth_start(spec["project"], prob, start)
+    peak = Peak()
+    out = scipy_ba.solve(prob, truth, jac="fd", preset="defaults", target=None, time_limit_s=spec["time_limit_s"])
+    return {**out, **peak.result()}
+
+
+TASKS = {f.__name__: f for f in (generate, strip, bundle_pipeline, aerotri, aerotri_fixed, scipy, pycolmap, cli,
+                                 read_rows, scipy_truth)}
 
 
 def main(argv: list[str]) -> int:

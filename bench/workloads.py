@@ -54,15 +54,16 @@ def _block(n: int) -> Workload:
     return Workload(f"block{n}x{n}", "block", n, n)
 
 
-FULL = [_strip(250), _strip(500), _strip(1000), _block(10), _block(20), _block(40)]
+FULL = [_strip(250), _strip(500), _strip(1000), _block(10), _block(20), _block(30), _block(40)]
 QUICK = [_strip(30), _strip(60), _strip(120), _block(4), _block(6)]
+BIG = [_block(100)]  # 10 000 photos: ``--big`` (many minutes; scipy and pycolmap are left out)
 
 
-def select(quick: bool, only: list[str] | None) -> list[Workload]:
-    pool = QUICK if quick else FULL
+def select(quick: bool, only: list[str] | None, big: bool = False) -> list[Workload]:
+    pool = QUICK if quick else FULL + (BIG if big else [])
     if not only:
         return list(pool)
-    every = {w.name: w for w in FULL + QUICK}
+    every = {w.name: w for w in FULL + QUICK + BIG}
     out: list[Workload] = []
     for name in only:
         if name in every:

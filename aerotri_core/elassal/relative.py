@@ -41,9 +41,15 @@ def image_vectors(xy_mm: np.ndarray, focal_length_mm: float) -> np.ndarray:
     return np.column_stack([xy_mm, np.full(len(xy_mm), -focal_length_mm)])
 
 
+def _cross(b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """b × p for one vector b and rows p (N×3): ``np.cross``'s arithmetic without its overhead."""
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    return np.column_stack([b[1] * z - b[2] * y, b[2] * x - b[0] * z, b[0] * y - b[1] * x])
+
+
 def coplanarity(b: np.ndarray, p_left: np.ndarray, p_right: np.ndarray) -> np.ndarray:
     """F_i of eq. 3 for each point: X'' D¹ + Y'' D² + Z'' D³ with D = b × p' (eq. 2 expanded)."""
-    d = np.cross(b, p_left)  # (D¹, D², D³) of the paper
+    d = _cross(b, p_left)  # (D¹, D², D³) of the paper
     return np.einsum("ij,ij->i", p_right, d)
 
 
@@ -55,7 +61,7 @@ def design(b, p_left, q_right, angles_right) -> tuple[np.ndarray, np.ndarray]:
     a2 = rotation.matrix(*angles_right)
     d_om, d_ph, d_ka = rotation.derivatives(*angles_right)  # eqs. 8.2–8.4
     p_right = q_right @ a2  # eq. 9.2: rows of (A''ᵀ q'')ᵀ = q''ᵀ A''
-    d = np.cross(b, p_left)  # D¹, D², D³
+    d = _cross(b, p_left)  # D¹, D², D³
     dk, dp, do = q_right @ d_ka, q_right @ d_ph, q_right @ d_om  # eqs. 9.3–9.5 (transposed)
     xl, yl, zl = p_left.T
     xr, yr, zr = p_right.T
@@ -98,10 +104,11 @@ def orient(q_left: np.ndarray, q_right: np.ndarray, a_left: np.ndarray, b_x: flo
         if not (np.isfinite(bmat).all() and np.isfinite(lvec).all()):
             raise SolutionError(f"{label}: relative orientation diverged (iteration {iteration}); check the points")
         try:
-            delta, *_ = np.linalg.lstsq(bmat, lvec, rcond=None)  # eq. 6
+            delta, _, _, sv = np.linalg.lstsq(bmat, lvec, rcond=None)  # eq. 6
         except np.linalg.LinAlgError:
             raise SolutionError(f"{label}: relative orientation is singular (points nearly collinear?)") from None
-        cond = np.linalg.cond(bmat)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = sv[0] / sv[-1]  # 2-norm condition from lstsq's own singular values (no second SVD)
         if not np.isfinite(cond) or cond > 1e12:
             raise SolutionError(
                 f"{label}: relative orientation is singular (condition {cond:.1e}); the {n} points are "
