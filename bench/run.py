@@ -135,6 +135,8 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
     shutil.rmtree(out_dir + "-noreport", ignore_errors=True)
     a_s, b_s = cli["with_report"].get("seconds"), cli["without_report"].get("seconds")
     cli["report_share"] = (a_s - b_s) / a_s if a_s and b_s else None
+    a_c, b_c = cli["with_report"].get("cpu_seconds"), cli["without_report"].get("cpu_seconds")
+    cli["report_share_cpu"] = (a_c - b_c) / a_c if a_c and b_c else None
     entry["cli"] = cli
     if "scipy_truth" not in args.skip and not big:
         log(f"  {w.name}: scipy least_squares from the truth (defaults, limit {args.scipy_limit_s:g} s)")
@@ -192,7 +194,9 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
 
 def run_read(run: Runner, rows: int, data: Path) -> dict:
     log(f"bench: reading an image-point file of {rows} rows")
-    out = run("read_rows", {"csv": str(data / "read_rows.csv"), "rows": rows})
+    spec = {"csv": str(data / "read_rows.csv"), "rows": rows}
+    made = run("write_rows", spec)
+    out = run("read_rows", spec) if "error" not in made else made
     return {"name": f"read{rows}", "kind": "read", **out}
 
 
@@ -368,11 +372,14 @@ def report(results: dict) -> str:
             st = e.get("scipy_truth") or {}
             ratio = st["seconds"] / w["seconds"] if st.get("seconds") and w.get("seconds") else None
             rel = _rel(st.get("cost"), e.get("pipeline_cost"))
+            pct = lambda v: _f(v * 100 if v is not None else None, "{:.1f} %")  # noqa: E731
             rows.append([e["name"], e["photos"], _f(w.get("seconds")), _f(wo.get("seconds")),
-                         _f(c.get("report_share") * 100 if c.get("report_share") is not None else None, "{:.1f} %"),
+                         pct(c.get("report_share")), _f(w.get("cpu_seconds")), _f(wo.get("cpu_seconds")),
+                         pct(c.get("report_share_cpu")),
                          _f(w.get("rss_peak_mib"), "{:.0f}"), _f(wo.get("rss_peak_mib"), "{:.0f}"),
                          _f(st.get("seconds")), _f(rel, "{:+.1e}"), _f(ratio, "{:.2f}×")])
-        out.append(table(rows, ["workload", "photos", "with report s", "without s", "report", "rss MiB",
+        out.append(table(rows, ["workload", "photos", "with report s", "without s", "report", "cpu s", "cpu w/o s",
+                                "report (cpu)", "rss MiB",
                                 "rss w/o MiB", "scipy-truth s", "Δcost", "scipy/aerotri"]))
         out.append("  Δcost = (scipy's final cost − the pipeline bundle's) / the pipeline bundle's; "
                    "scipy/aerotri = scipy's seconds over aerotri's whole command line with the report")
@@ -405,11 +412,14 @@ def goals(results: dict) -> dict:
                                        "met": bool(ratio > 1.0),
                                        "detail": f"aerotri {w['seconds']:.2f} s, scipy {st['seconds']:.2f} s: "
                                                  f"{ratio:.2f}×{' (≥ 3×)' if ratio >= 3 else ''}"}
-    shares = [(e["name"], e["cli"].get("report_share")) for e in blocks_cli if e["cli"].get("report_share") is not None]
+    shares = [(e["name"], e["cli"].get("report_share"), e["cli"].get("report_share_cpu")) for e in blocks_cli
+              if e["cli"].get("report_share") is not None]
     if shares:
         worst = max(shares, key=lambda x: x[1])
         g["report_share"] = {"goal": "the report under 15 % of the command line's time", "met": worst[1] < 0.15,
-                             "detail": ", ".join(f"{n} {v * 100:.1f} %" for n, v in shares)}
+                             "detail": ", ".join(f"{n} {v * 100:.1f} % (cpu "
+                                                 f"{_f(None if c is None else c * 100, '{:.1f}')} %)"
+                                                 for n, v, c in shares)}
     for e in blocks_cli:
         if e["photos"] >= 10000:
             pk = max(e["cli"]["with_report"].get("rss_peak_mib") or 0, e.get("rss_peak_mib") or 0)

@@ -221,27 +221,27 @@ def cli(spec: dict) -> dict:
 
     cmd = [sys.executable] + (["-m", "aerotri_core"] if spec["report"] else ["-c", _NO_REPORT])
     cmd += ["run", spec["project"], "--out", spec["out"], "--method", spec.get("method", "bundle"), "--quiet"]
-    runs = []
+    runs, cpu = [], []
     for _ in range(spec.get("repeat", 1)):
+        c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         r = subprocess.run(cmd, capture_output=True, text=True)
         seconds = time.perf_counter() - t0
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if r.returncode != 0:
             raise RuntimeError(f"exit {r.returncode}: {(r.stderr or r.stdout)[-2000:]}")
         runs.append(seconds)
+        cpu.append(c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime)
     rep = json.loads((Path(spec["out"]) / "report.json").read_text())
     html = Path(spec["out"]) / "report.html"
-    return {"seconds": min(runs), "all_seconds": runs, "report": spec["report"],
+    return {"seconds": min(runs), "all_seconds": runs, "cpu_seconds": min(cpu), "report": spec["report"],
             "rss_peak_mib": round(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0, 1),
             "timings_s": rep.get("timings_s"), "report_html_bytes": html.stat().st_size if spec["report"] else None}
 
 
-def read_rows(spec: dict) -> dict:
-    """Reading an image-point file of ``rows`` rows (written here, like the simulator's): seconds,
-    peak RSS growth and tracemalloc peak, per 1 M rows and relative to the file size."""
+def write_rows(spec: dict) -> dict:
+    """An image-point file of ``rows`` rows like the simulator's (30 points a photo), for ``read_rows``."""
     import numpy as np
-
-    from aerotri_core.project.reader import _read_image_points
 
     path, n = Path(spec["csv"]), int(spec["rows"])
     rng = np.random.default_rng(1)
@@ -253,6 +253,15 @@ def read_rows(spec: dict) -> dict:
             xy = rng.uniform(-110.0, 110.0, (len(k), 2))
             fh.write("".join(f"{p},{q},{x:.6f},{y:.6f}\n" for p, q, x, y in
                              zip(photo.tolist(), point.tolist(), xy[:, 0].tolist(), xy[:, 1].tolist())))
+    return {"rows": n, "bytes": path.stat().st_size}
+
+
+def read_rows(spec: dict) -> dict:
+    """Reading the image-point file of ``write_rows`` in a fresh process: seconds, peak RSS growth
+    and tracemalloc peak, per 1 M rows and relative to the file size."""
+    from aerotri_core.project.reader import _read_image_points
+
+    path, n = Path(spec["csv"]), int(spec["rows"])
     file_mib = path.stat().st_size / 1024**2
     peak = Peak()
     t0 = time.perf_counter()
@@ -282,7 +291,7 @@ def scipy_truth(spec: dict) -> dict:
 
 
 TASKS = {f.__name__: f for f in (generate, strip, bundle_pipeline, aerotri, aerotri_fixed, scipy, pycolmap, cli,
-                                 read_rows, scipy_truth)}
+                                 write_rows, read_rows, scipy_truth)}
 
 
 def main(argv: list[str]) -> int:

@@ -252,12 +252,12 @@ def _floats(cells: list[str]) -> tuple[np.ndarray, np.ndarray, dict[int, str]]:
 
 class _Grow:
     """A column filled chunk by chunk in place: no list of chunks to concatenate (whose copy
-    would leave the chunks' memory behind in the heap). The first buffer is sized from the file
-    (bytes / 8 rows at most; pages never written cost no memory); it grows by half, and
-    widens (longer strings, objects) by one copy when a chunk needs it."""
+    would leave the chunks' memory behind in the heap). The first buffer holds the rows
+    guessed from the file size and the first chunk (+10 %); it grows by half, and widens
+    (longer strings, objects) by one copy when a chunk needs it."""
 
-    def __init__(self, file_bytes: int):
-        self.cap = max(int(file_bytes) // 8 + 16, 16)
+    def __init__(self, rows_guess: int):
+        self.cap = max(int(rows_guess), 16)
         self.buf: np.ndarray | None = None
         self.n = 0
 
@@ -343,10 +343,21 @@ def read_table(path: Path, required: list[str], what: str, numeric: Sequence[str
         numeric_set = set(numeric)
         width = len(header)
         size = path.stat().st_size
-        texts: dict[str, _Grow] = {h: _Grow(size) for _, h in stored if h not in numeric_set}
-        nums: dict[str, tuple[_Grow, _Grow, dict[int, str]]] = {
-            h: (_Grow(size), _Grow(size), {}) for _, h in stored if h in numeric_set}
-        line_nos_all = _Grow(size)
+        texts: dict[str, _Grow] = {}
+        nums: dict[str, tuple[_Grow, _Grow, dict[int, str]]] = {}
+        line_nos_all = _Grow(0)
+
+        def start_columns(records: list[list[str]]) -> None:
+            """The buffers, sized by the rows the file holds if all were like the first chunk's."""
+            nonlocal line_nos_all
+            chars = sum(len(c) + 1 for r in records for c in r) + 1  # cells, commas and line end
+            guess = int(size / max(chars / len(records), 1.0) * 1.1) + CHUNK_ROWS
+            for _, h in stored:
+                if h in numeric_set:
+                    nums[h] = (_Grow(guess), _Grow(guess), {})
+                else:
+                    texts[h] = _Grow(guess)
+            line_nos_all = _Grow(guess)
 
         def store(columns: list[list[str]], line_nos: np.ndarray) -> None:
             """One chunk of accepted rows, by column (stripped cells, '' where a row is short)."""
@@ -366,6 +377,8 @@ def read_table(path: Path, required: list[str], what: str, numeric: Sequence[str
             records = list(islice(reader, CHUNK_ROWS))
             if not records:
                 break
+            if not offset:
+                start_columns(records)
             first_line = header_at + 2 + offset
             offset += len(records)
             # the common chunk: every record has the header's cell count, none is blank or a comment
@@ -401,8 +414,10 @@ def read_table(path: Path, required: list[str], what: str, numeric: Sequence[str
     if all_lines.size and all_lines[-1] < 2**31:
         all_lines = all_lines.astype(np.int32)
     table = Table(path=path, columns=header, lines=all_lines)
-    for h, grow in texts.items():
-        table.text_columns[h] = grow.result(str)
-    for h, (values, status, bad) in nums.items():
-        table.number_columns[h] = _Numbers(values.result(np.float64), status.result(np.int8), bad)
+    for _, h in stored:
+        if h in numeric_set:
+            values, status, bad = nums.get(h) or (_Grow(0), _Grow(0), {})
+            table.number_columns[h] = _Numbers(values.result(np.float64), status.result(np.int8), bad)
+        else:
+            table.text_columns[h] = (texts.get(h) or _Grow(0)).result(str)
     return table
