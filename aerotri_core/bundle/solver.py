@@ -88,28 +88,47 @@ class _Reduced:
     vinv: np.ndarray
 
 
-BAND_FLOPS = 2e10  # above this n·b², the banded factorisation gives way to a sparse one
+BAND_FLOPS = 2e10  # above this n·b², CHOLMOD (when installed) instead of the band
+BAND_FLOPS_NO_CHOLMOD = 4e11  # without CHOLMOD: the band up to this n·b² (SuperLU is ~5x slower at 1e11) ...
+BAND_BYTES_MAX = 2 * 1024**3  # ... and while the band's storage stays below this; SuperLU beyond
+
+
+def factorisation_kind(n: int, bandwidth: int, cholmod: bool | None = None) -> str:
+    """Which factorisation ``_Factor`` uses for a reduced camera system of n unknowns whose photos,
+    in their order, have ``bandwidth``: "band", "cholmod" or "superlu" (docs/benchmark.md)."""
+    cholmod = _cholmod_cholesky is not None if cholmod is None else cholmod
+    b = 6 * bandwidth + 5
+    flops = n * float(b) ** 2
+    if flops <= BAND_FLOPS:
+        return "band"
+    if cholmod:
+        return "cholmod"
+    if flops <= BAND_FLOPS_NO_CHOLMOD and 8.0 * (b + 1) * n <= BAND_BYTES_MAX:
+        return "band"
+    return "superlu"
 
 
 class _Factor:
-    """The reduced camera system's factorisation.
+    """The reduced camera system's factorisation, chosen by size (``factorisation_kind``).
 
-    Banded Cholesky (LAPACK, photos in a bandwidth-reducing order) while n·b² is small,
-    else CHOLMOD (scikit-sparse, if importable) or SuperLU in symmetric mode with a
-    minimum-degree ordering on the Jacobi-scaled matrix.
+    Banded Cholesky (LAPACK, photos in a bandwidth-reducing order: strip by strip for a
+    regular block) while n·b² is small; above, CHOLMOD's supernodal Cholesky (scikit-sparse,
+    if importable; its own fill-reducing ordering, AMD or METIS) — else the band still while
+    its cost and storage are bounded, then SuperLU in symmetric mode with a minimum-degree
+    ordering, all on the Jacobi-scaled matrix.
     """
 
     def __init__(self, s: sp.csr_matrix, order: np.ndarray, bandwidth: int):
         self.band = self.lu = self.chol = None
         n = s.shape[0]
-        b = 6 * bandwidth + 5
-        if n * float(b) ** 2 <= BAND_FLOPS:
+        kind = factorisation_kind(n, bandwidth)
+        if kind == "band":
             self.band = stats.BandedCholesky(s, order, bandwidth)
             return
         self.d = 1.0 / np.sqrt(s.diagonal())
         ds = sp.diags(self.d)
         ss = (ds @ s @ ds).tocsc()
-        if _cholmod_cholesky is not None:
+        if kind == "cholmod":
             try:
                 self.chol = _cholmod_cholesky(ss)
                 return

@@ -88,6 +88,9 @@ def orient(q_left: np.ndarray, q_right: np.ndarray, a_left: np.ndarray, b_x: flo
     n = len(q_left)
     if n < 5:
         raise SolutionError(f"{label}: {n} common points; relative orientation needs at least 5")
+    if not (np.isfinite(q_left).all() and np.isfinite(q_right).all()):
+        raise SolutionError(f"{label}: image coordinates are not finite after the refinement; check the camera "
+                            "parameters (distortion, principal point) and the image points")
     across_mm = np.linalg.svd(q_left[:, :2] - q_left[:, :2].mean(axis=0), compute_uv=False)[1] / np.sqrt(n)
     if across_mm < COLLINEAR_FRACTION * abs(q_left[0, 2]):
         raise SolutionError(

@@ -543,7 +543,10 @@ def test_sparse_solver_paths_agree(monkeypatch):
     prob, truth = make_block(noise_um=4.0, seed=13)
     start = perturbed(truth)
     band = adjust(prob, start)
-    monkeypatch.setattr(bundle, "BAND_FLOPS", 0.0)  # SuperLU
+    monkeypatch.setattr(bundle, "BAND_FLOPS", 0.0)  # SuperLU: no band, no CHOLMOD
+    monkeypatch.setattr(bundle, "BAND_FLOPS_NO_CHOLMOD", 0.0)
+    monkeypatch.setattr(bundle, "_cholmod_cholesky", None)
+    assert bundle.factorisation_kind(6 * prob.n_photos, 3) == "superlu"
     lu = adjust(prob, start)
     np.testing.assert_allclose(lu.photo_xyz_m, band.photo_xyz_m, atol=1e-7)
     np.testing.assert_allclose(lu.sigma_photo, band.sigma_photo, rtol=1e-9)
@@ -559,6 +562,16 @@ def test_sparse_solver_paths_agree(monkeypatch):
     monkeypatch.setattr(bundle, "_cholmod_cholesky", FakeCholmod)
     ch = adjust(prob, start)
     np.testing.assert_allclose(ch.photo_xyz_m, band.photo_xyz_m, atol=1e-7)
+
+
+def test_factorisation_chosen_by_size():
+    """The rule docs/benchmark.md states: the band while n·b² is small; above, CHOLMOD when
+    installed, else the band while bounded in cost and storage, then SuperLU."""
+    assert bundle.factorisation_kind(5400, 32, cholmod=False) == "band"  # 30 x 30 photos
+    assert bundle.factorisation_kind(5400, 32, cholmod=True) == "band"
+    assert bundle.factorisation_kind(60000, 158, cholmod=True) == "cholmod"  # 100 x 100 photos
+    assert bundle.factorisation_kind(60000, 158, cholmod=False) == "band"
+    assert bundle.factorisation_kind(600000, 500, cholmod=False) == "superlu"
 
 
 def test_collinear_points_on_a_photo_are_named():
