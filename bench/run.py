@@ -497,8 +497,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--big", action="store_true", help="also the 100 × 100 block (10 000 photos; many minutes)")
     ap.add_argument("--no-read", action="store_true", help="leave out the reading benchmark (2 M image rows)")
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
-                    help="workload(s) to run: strip250 … block40x40, or strip / block, or stripN / blockAxB "
-                         "(repeatable, comma-separated)")
+                    help="workload(s) to run: strip250 … block40x40, or strip / block, or stripN / blockAxB, "
+                         "or read (repeatable, comma-separated)")
     ap.add_argument("--skip", default="", help=f"comma-separated solvers to leave out: {', '.join(SOLVERS)}")
     ap.add_argument("--repeat", type=int, default=None, help="runs of the fast solvers and the pipeline; the best "
                                                                   "is reported (default 3, quick 1)")
@@ -517,7 +517,9 @@ def main(argv: list[str] | None = None) -> int:
     args.repeat = args.repeat or (1 if args.quick else 3)
     args.scipy_limit_s = args.scipy_limit_s or (20.0 if args.quick else 300.0)
     only = [n for item in args.only for n in item.split(",") if n]
-    todo = select(args.quick, only, big=args.big)
+    want_read = not args.no_read and (not only or "read" in only)
+    only = [n for n in only if n != "read"]
+    todo = select(args.quick, only, big=args.big) if only or not want_read or not args.only else []
     if args.openblas_coretype:  # before anything loads numpy (pycolmap does), for the description too
         os.environ["OPENBLAS_CORETYPE"] = args.openblas_coretype
     colmap = None if "pycolmap" in args.skip else ensure_requirements(not args.no_install)
@@ -545,7 +547,7 @@ def main(argv: list[str] | None = None) -> int:
             log(f"bench: {w.name}")
             entry = run_strip(w, run, args, data) if w.kind == "strip" else run_block(w, run, args, data, colmap)
             results["workloads"].append(entry)
-        if not args.no_read and not only:
+        if want_read:
             results["workloads"].append(run_read(run, READ_ROWS["quick" if args.quick else "full"], data))
     finally:
         shutil.rmtree(work / "data" if not args.keep else work / "_none", ignore_errors=True)
