@@ -25,9 +25,9 @@ from ..solution import Solution
 
 MAX_LABELS = 60  # labels of stations / control points drawn per figure
 MAX_DOTS = 20000  # tie points drawn on a map
-MAX_ELLIPSES = 4000  # point ellipses drawn
+MAX_ELLIPSES = 1500  # point ellipses drawn
 PANELS_PER_PHOTO_MAX = 24  # up to this many photos: one residual panel per photo
-WORST_PANELS = 11  # beyond it: the grid of mean vectors and the photos with the largest RMS
+WORST_PANELS = 7  # beyond it: the grid of mean vectors and the photos with the largest RMS
 GRID_CELLS = 16  # cells across the format of the grid of mean residual vectors
 MAX_BARS = 40  # control residuals as bars up to this many points, as lines (one collection) beyond
 DPI = 100
