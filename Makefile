@@ -64,8 +64,9 @@ package: setup
 	cd $(BUILD) && $(SYSPY) -c "import shutil; shutil.make_archive('aerotri', 'zip', '.', 'aerotri')"
 	@echo "plugin in $(PLUGIN_DIR) and $(BUILD)/aerotri.zip"
 
+# make bench BENCH_ARGS=--big: also the 10 000-photo block (many minutes); BENCH_ARGS=--quick: a smoke run
 bench: setup
-	$(PY) -m bench.run
+	$(PY) -m bench.run $(BENCH_ARGS)
 
 sample: setup
 	$(PY) -m aerotri_core simulate --out resources/sample --preset sample
