@@ -94,8 +94,9 @@ package:
 	cd $(BUILD) && $(BOOTPY) -c "import shutil; shutil.make_archive('aerotri', 'zip', '.', 'aerotri')"
 	@echo "plugin in $(PLUGIN_DIR) and $(BUILD)/aerotri.zip"
 
+# make bench BENCH_ARGS=--big: also the 10 000-photo block (many minutes); BENCH_ARGS=--quick: a smoke run
 bench: setup
-	$(PY) -m bench.run
+	$(PY) -m bench.run $(BENCH_ARGS)
 
 sample: setup
 	$(VENV)/bin/aerotri simulate --out resources/sample --preset sample

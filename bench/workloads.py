@@ -11,8 +11,9 @@ area), photo scale 1:10 000.
   (the von Gruber points: ≈ 30 image points per photo), control along the block's edges
   (``control="edges"``).
 
-The simulator accepts at most 999 photos a strip (``SimOptions`` validation); for the
-1000-photo strip the bench validates a copy with 999 and simulates the options unchanged.
+The simulator accepts at most 999 photos a strip and 99 strips (``SimOptions`` validation); for
+the 1000-photo strip and the 100 × 100 block the bench validates a copy within those limits and
+simulates the options unchanged.
 """
 
 from __future__ import annotations
@@ -53,15 +54,16 @@ def _block(n: int) -> Workload:
     return Workload(f"block{n}x{n}", "block", n, n)
 
 
-FULL = [_strip(250), _strip(500), _strip(1000), _block(10), _block(20), _block(40)]
+FULL = [_strip(250), _strip(500), _strip(1000), _block(10), _block(20), _block(30), _block(40)]
 QUICK = [_strip(30), _strip(60), _strip(120), _block(4), _block(6)]
+BIG = [_block(100)]  # 10 000 photos: ``--big`` (many minutes; scipy and pycolmap are left out)
 
 
-def select(quick: bool, only: list[str] | None) -> list[Workload]:
-    pool = QUICK if quick else FULL
+def select(quick: bool, only: list[str] | None, big: bool = False) -> list[Workload]:
+    pool = QUICK if quick else FULL + (BIG if big else [])
     if not only:
         return list(pool)
-    every = {w.name: w for w in FULL + QUICK}
+    every = {w.name: w for w in FULL + QUICK + BIG}
     out: list[Workload] = []
     for name in only:
         if name in every:
@@ -88,13 +90,14 @@ def select(quick: bool, only: list[str] | None) -> list[Workload]:
 
 @contextlib.contextmanager
 def long_strips():
-    """Let the simulator fly strips of more than 999 photos (its validation only; same physics)."""
+    """Let the simulator fly strips of more than 999 photos and blocks of more than 99 strips (its
+    validation only; same physics)."""
     from aerotri_core.simulation import simulate as sim
 
     original = sim._check
 
     def check(o):
-        return original(replace(o, n_photos=min(o.n_photos, 999)))
+        return original(replace(o, n_photos=min(o.n_photos, 999), n_strips=min(o.n_strips, 99)))
 
     sim._check = check
     try:
