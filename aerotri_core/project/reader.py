@@ -442,8 +442,9 @@ def replace_control(project: Project, rows: list[dict], source: str, numbers: li
             else:
                 cells[c] = (repr(float(v)) if isinstance(v, float) else str(v)).strip()
         text_rows.append(cells)
-    table = _RowTable(path=Path(source), columns=columns, rows=text_rows,
-                      lines=list(numbers) if numbers is not None else list(range(1, len(rows) + 1)))
+    lines = np.asarray(list(numbers) if numbers is not None else range(1, len(rows) + 1), dtype=np.int64)
+    table = _RowTable(path=Path(source), columns=columns, lines=lines,
+                      text_columns={c: np.array([r[c] for r in text_rows], dtype=object) for c in columns})
     table.source = source
     if not rows:
         raise InputError(f"{source}: no control points")
