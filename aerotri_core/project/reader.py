@@ -310,9 +310,12 @@ def _read_photos(base: Path, meas: _Section, cameras: dict[str, Camera]) -> Phot
 
 def _read_image_points(path: Path) -> ImagePoints:
     t = read_table(path, ["photo", "point", "x", "y"], "image points")
+    if "use" in t.columns:  # optional: use = 0 switches an observation off (the row is kept, not read)
+        t = _used_rows(t)
     n = len(t.rows)
     if n == 0:
-        raise InputError(f"{path.name}: no image points")
+        raise InputError(f"{path.name}: no image points" + (" in use (every row has use = 0)"
+                                                           if "use" in t.columns else ""))
     photo = np.empty(n, dtype=object)
     point = np.empty(n, dtype=object)
     xy = np.empty((n, 2))
@@ -352,7 +355,21 @@ def _read_fiducials(path: Path) -> FiducialMarks:
     return FiducialMarks(np.array(photo, dtype=str), np.array(mark, dtype=str), xy, [t.where(i) for i in range(n)])
 
 
+def _used_rows(t: Table) -> Table:
+    """The rows of ``t`` whose ``use`` cell is 1 or empty; 0 drops the row; anything else is an error."""
+    keep = []
+    for i, row in enumerate(t.rows):
+        flag = row.get("use", "")
+        if flag not in ("", "0", "1"):
+            raise InputError(f"{t.where(i)}: column 'use' must be 1 (in use), 0 (switched off) or empty, "
+                             f"got {flag!r}")
+        if flag != "0":
+            keep.append(i)
+    return replace(t, rows=[t.rows[i] for i in keep], lines=[t.lines[i] for i in keep])
+
+
 CONTROL_COLUMNS = ["point", "E", "N", "H", "type"]
+UNUSED = "UNUSED"  # control.csv type of a point kept in the table but not used (it becomes a tie point)
 
 
 def _read_control(path: Path, weights: Weights) -> Control:
@@ -405,7 +422,7 @@ def replace_control(project: Project, rows: list[dict], source: str, numbers: li
 def control_from_table(t: Table, weights: Weights) -> Control:
     """The control of a table with the control columns, checked row by row."""
     n = len(t.rows)
-    ids, types = [], []
+    ids, types, wheres = [], [], []
     enh = np.full((n, 3), np.nan)
     sigma = np.full((n, 3), np.nan)
     seen: dict[str, int] = {}
@@ -416,6 +433,8 @@ def control_from_table(t: Table, weights: Weights) -> Control:
             raise InputError(f"{t.where(i)}: control point {pid!r} appears twice (also line {t.lines[seen[pid]]})")
         seen[pid] = i
         typ = t.rows[i]["type"].upper()
+        if typ == UNUSED:
+            continue
         if typ not in valid:
             raise InputError(
                 f"{t.where(i)}: type of {pid!r} must be one of {', '.join(valid)}, got {t.rows[i]['type']!r}"
@@ -441,8 +460,10 @@ def control_from_table(t: Table, weights: Weights) -> Control:
         sigma[i, 2] = weights.control_h_m if np.isnan(sigma[i, 2]) else sigma[i, 2]
         ids.append(pid)
         types.append(typ)
-    return Control(point=np.array(ids, dtype=str), enh=enh, type=np.array(types, dtype=str), sigma=sigma,
-                   where=[t.where(i) for i in range(n)])
+        wheres.append(i)
+    kept = np.array(wheres, dtype=int)
+    return Control(point=np.array(ids, dtype=str), enh=enh[kept].reshape(-1, 3), type=np.array(types, dtype=str),
+                   sigma=sigma[kept].reshape(-1, 3), where=[t.where(i) for i in wheres])
 
 
 def _check(project: Project) -> None:

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..solution import Solution
+from . import colours
 
 _MISSING = object()
 _MAX_PANELS = 60
@@ -803,17 +804,16 @@ def _plot_stations(ax, sol: Solution, label: bool = True) -> None:
                             color="#222")
 
 
-_CONTROL_STYLE = {"XYZ": dict(marker="^", facecolor="#1565c0", edgecolor="#0d3c78"),
-                  "XY": dict(marker="^", facecolor="white", edgecolor="#1565c0"),
-                  "Z": dict(marker="^", facecolor="#b0b7c3", edgecolor="#4a5160"),
-                  "CHECK": dict(marker="s", facecolor="#ef6c00", edgecolor="#8a3b00")}
+_CONTROL_STYLE = {t: dict(marker=colours.MPL_MARKERS[colours.POINT_STYLES[t].marker],
+                         facecolor=colours.POINT_STYLES[t].fill, edgecolor=colours.POINT_STYLES[t].edge)
+                  for t in ("XYZ", "XY", "Z", "CHECK")}  # the one scheme of report and layer styles
 
 
 def _plot_points(ax, sol: Solution, label_ids: bool = True, tie_size: float = 7, size: float = 55,
                  alpha: float = 1.0) -> None:
     tie = _xy([p for p in sol.points if p["type"] == "TIE"], "E", "N")
     if len(tie):
-        ax.scatter(tie[:, 0], tie[:, 1], s=tie_size, color="0.55", linewidths=0, zorder=3,
+        ax.scatter(tie[:, 0], tie[:, 1], s=tie_size, color=colours.POINT_STYLES["TIE"].fill, linewidths=0, zorder=3,
                    label=f"tie points ({len(tie)})")
     for typ, style in _CONTROL_STYLE.items():
         rows = [p for p in sol.points if p["type"] == typ]
@@ -841,7 +841,8 @@ def _plot_map(sol: Solution):
     if ok.any():
         extent = _extent(_xy(sol.points, "E", "N"), _xy(sol.photos, "E", "N"))
         exag, bar = _scale(extent, np.hypot(res[ok, 0], res[ok, 1]), 0.08)
-        colors = ["#ef6c00" if p["type"] == "CHECK" else "#c62828" for p, o in zip(known, ok) if o]
+        colors = [colours.POINT_STYLES["CHECK" if p["type"] == "CHECK" else "XYZ"].edge
+                  for p, o in zip(known, ok) if o]
         ax.quiver(xy[ok, 0], xy[ok, 1], res[ok, 0], res[ok, 1], angles="xy", scale_units="xy", scale=1 / exag,
                   color=colors, width=0.003, zorder=6)
         _size_bar(ax, bar * exag, f"vectors ×{_num_label(exag)}: bar = {_num_label(bar)} m")
@@ -930,7 +931,8 @@ def _image_panel(ax, name: str, rows: list[dict], lim: np.ndarray, exag: float) 
     xy, v = _xy(rows, "x_mm", "y_mm"), _xy(rows, "vx_um", "vy_um") / 1000.0
     flag = np.array([str(r.get("blunder") or "") for r in rows])
     ok = np.isfinite(xy).all(axis=1) & np.isfinite(v).all(axis=1)
-    colors = np.where(flag == "rejected", "#ef6c00", np.where(flag != "", "#d50000", "#1f4e9c"))
+    colors = np.where(flag == "rejected", colours.REJECTED, np.where(flag != "", colours.FLAGGED,
+                                                                     colours.RESIDUAL_OK))
     ax.scatter(xy[ok, 0], xy[ok, 1], s=3, color="0.45", linewidths=0)
     ax.quiver(xy[ok, 0], xy[ok, 1], v[ok, 0], v[ok, 1], angles="xy", scale_units="xy", scale=1 / exag,
               color=colors[ok].tolist(), width=0.006, headwidth=3.5, headlength=4)
