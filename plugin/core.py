@@ -106,13 +106,48 @@ def read_fiducials_mm(path) -> dict[str, list[float]]:
     return module("project.table_preview").read_fiducials_mm(path)
 
 
+# --- results to draw and edit (issue 13) ----------------------------------------------------
+def residual_vectors(project, solution):
+    """(ground vectors, image vectors) to draw (aerotri_core.results.residual_vectors)."""
+    return module("results.residual_vectors").residual_vectors(project, solution)
+
+
+def apply_edits(project_path, point_types=None, observation_use=None):
+    """Write changed control types / observation flags into the project's tables, atomically,
+    with a backup (aerotri_core.project.edit). :raises InputError: names the point or table."""
+    return module("project.edit").apply_edits(project_path, point_types, observation_use)
+
+
+def control_types(project_path) -> dict:
+    """point → type as the project's control table gives it (UNUSED rows included)."""
+    return module("project.edit").control_types(project_path)
+
+
+def observation_use(project_path) -> dict:
+    """(photo, point) → 1 or 0 as the project's image points table gives it."""
+    return module("project.edit").observation_use(project_path)
+
+
+def natural_key(text: str) -> list:
+    """Sort key that puts "998" before "1002"."""
+    return module("project.table_preview").natural_key(str(text))
+
+
+def colours():
+    """The one colour scheme of the report and the layer styles (aerotri_core.report.colours)."""
+    return module("report.colours")
+
+
 # --- importers (aerotri_core.formats.importers) ---------------------------------------------
 def import_project(options):
     """``aerotri import``'s work for the options its parser makes: (files written, notes)."""
     return module("formats.importers").import_project(options)
 
 
-__all__ = ["CORE_MODULE", "CORE_SOURCE", "COLUMNS", "AerotriError", "Cancelled", "InputError", "Solution",
-           "__version__", "dumps_toml", "import_project", "load_document", "missing_dependency", "module",
-           "photos_in_image_points", "read_fiducials_mm", "read_project", "relative_path", "replace_control", "run", "solve",
-           "with_absolute_paths", "write_outputs", "write_project_toml"]
+__all__ = [
+    "CORE_MODULE", "CORE_SOURCE", "COLUMNS", "AerotriError", "Cancelled", "InputError", "Solution", "__version__",
+    "apply_edits", "colours", "control_types", "dumps_toml", "natural_key", "observation_use", "residual_vectors",
+    "import_project", "load_document", "missing_dependency", "module", "photos_in_image_points", "read_fiducials_mm",
+    "read_project", "relative_path", "replace_control", "run", "solve", "with_absolute_paths", "write_outputs",
+    "write_project_toml"
+]

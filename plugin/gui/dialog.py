@@ -30,6 +30,7 @@ from qgis.PyQt.QtWidgets import (
 from ..core import AerotriError
 from ..paths import SAMPLE_PROJECT, icon_path
 from ..qgis_io.gpkg import save_group
+from ..qgis_io.results import summary_html
 from .assemble_widget import AssembleError, AssembleWidget
 from .import_form import ImportDialog
 from .importing import ImportResult
@@ -60,7 +61,7 @@ class AerotriDialog(QDialog):
         self._build()
         self._mode_changed()
         self._set_running(False)
-        self.resize(820, 520)
+        self.resize(860, 600)
 
     # --- layout -----------------------------------------------------------------------
     def _build(self) -> None:
@@ -104,6 +105,12 @@ class AerotriDialog(QDialog):
         self.output_dir.setObjectName("outputDir")
         self.output_dir.setStorageMode(QgsFileWidget.GetDirectory)
         self.output_dir.lineEdit().setPlaceholderText(tr("empty: a new temporary folder"))
+        self.gpkg_file = QgsFileWidget()
+        self.gpkg_file.setObjectName("gpkgFile")
+        self.gpkg_file.setStorageMode(QgsFileWidget.SaveFile)
+        self.gpkg_file.setFilter(tr("GeoPackage (*.gpkg)"))
+        self.gpkg_file.lineEdit().setPlaceholderText(
+            tr("empty: beside the project file, named after it (project.toml → project.gpkg)"))
         self.progress = QProgressBar()
         self.progress.setRange(0, 100)
         self.status = QLabel("")
@@ -111,21 +118,34 @@ class AerotriDialog(QDialog):
         self.status.setTextInteractionFlags(Qt.TextSelectableByMouse)
         run_form.addRow(tr("Method"), self.method)
         run_form.addRow(tr("Output folder"), self.output_dir)
+        run_form.addRow(tr("Results GeoPackage"), self.gpkg_file)
         run_form.addRow(tr("Progress"), self.progress)
         run_form.addRow("", self.status)
+        self.summary = QLabel("")
+        self.summary.setObjectName("summaryPanel")
+        self.summary.setTextFormat(Qt.RichText)
+        self.summary.setWordWrap(True)
+        self.summary.setTextInteractionFlags(Qt.TextSelectableByMouse)
+        run_form.addRow(tr("Summary"), self.summary)
 
         self.save_button = QPushButton(tr("Save project"))
         self.run_button = QPushButton(tr("Run"))
         self.run_button.setDefault(True)
+        self.solve_again_button = QPushButton(tr("Solve again"))
+        self.solve_again_button.setToolTip(tr(
+            "Write the types of control points and the 'use' of image observations edited in the result layers' "
+            "attribute tables into the project's tables (a backup of each is kept), then run again and replace "
+            "the results"))
         self.cancel_button = QPushButton(tr("Cancel run"))
         self.report_button = QPushButton(tr("Open report"))
-        self.gpkg_button = QPushButton(tr("Save layers to GeoPackage…"))
+        self.gpkg_button = QPushButton(tr("Save results as GeoPackage…"))
         self.buttons = QDialogButtonBox(QDialogButtonBox.Close)
-        for button in (self.save_button, self.run_button, self.cancel_button, self.report_button,
-                       self.gpkg_button):
+        for button in (self.save_button, self.run_button, self.solve_again_button, self.cancel_button,
+                       self.report_button, self.gpkg_button):
             self.buttons.addButton(button, QDialogButtonBox.ActionRole)
         self.save_button.clicked.connect(self._save)
         self.run_button.clicked.connect(self.run)
+        self.solve_again_button.clicked.connect(self.solve_again)
         self.cancel_button.clicked.connect(self.controller.cancel)
         self.report_button.clicked.connect(lambda: open_report(self.controller.report_path))
         self.gpkg_button.clicked.connect(lambda: self.save_layers_to_gpkg())
@@ -149,6 +169,7 @@ class AerotriDialog(QDialog):
 
     def _set_running(self, running: bool) -> None:
         self.run_button.setEnabled(not running)
+        self.solve_again_button.setEnabled(not running)
         self.save_button.setEnabled(not running)
         self.cancel_button.setEnabled(running)
         self.report_button.setEnabled(not running and self.controller.report_path is not None)
@@ -164,8 +185,10 @@ class AerotriDialog(QDialog):
         self._set_running(False)
         if added:
             self.progress.setValue(100)
-            self.status.setText(tr("done: layers added to the group {group!r}; outputs in {folder}").format(
-                group=self.controller.last_group.name(), folder=self.controller.last_out_dir))
+            self.status.setText(tr("done: layers of {gpkg} in the group {group!r}; outputs in {folder}").format(
+                gpkg=self.controller.last_gpkg, group=self.controller.last_group.name(),
+                folder=self.controller.last_out_dir))
+            self.summary.setText(summary_html(self.controller.last_summary))
         elif self.controller.last_error:
             self.status.setText("<span style='color:#b00020'>{}</span>".format(
                 tr("failed: {error}").format(error=self.controller.last_error)))
@@ -202,12 +225,35 @@ class AerotriDialog(QDialog):
             if not path:
                 self._warn(tr("choose a project file first"))
                 return False
+        return self._start(path, again=False)
+
+    def _start(self, path: str, again: bool) -> bool:
         out_dir = self.output_dir.filePath().strip() or tempfile.mkdtemp(prefix="aerotri_")
+        gpkg = self.gpkg_file.filePath().strip() or None
+        if gpkg and not gpkg.lower().endswith(".gpkg"):
+            gpkg += ".gpkg"
         self.progress.setValue(0)
         self.status.setText(tr("starting…"))
-        started = self.controller.start(path, self.selected_method(), out_dir)
+        self.summary.setText("")
+        if again:
+            started = self.controller.solve_again(path, self.selected_method(), out_dir, gpkg)
+        else:
+            started = self.controller.start(path, self.selected_method(), out_dir, gpkg)
+        if not started and self.controller.last_error:
+            self._finished(False)
+            return False
         self._set_running(started)
         return started
+
+    def solve_again(self) -> bool:
+        """Write the edits of the project's result layers into its tables and run again."""
+        if self.controller.is_running():
+            return False
+        path = self.project_file.filePath().strip()
+        if self.mode_assemble.isChecked() or not path:
+            self._warn(tr("choose the project file whose results you edited first"))
+            return False
+        return self._start(path, again=True)
 
     def open_import(self) -> ImportDialog:
         """Show the import form (window-modal; its fields are kept between openings)."""
@@ -225,8 +271,8 @@ class AerotriDialog(QDialog):
         self.status.setText(tr("imported into {folder}: press Run").format(folder=result.out_dir))
 
     def save_layers_to_gpkg(self, path: str | None = None) -> bool:
-        """Write every layer of the last result group into one GeoPackage (asked for when
-        ``path`` is None); the outcome goes to QGIS's message bar."""
+        """Write every layer of the last result group into one GeoPackage with their styles (asked
+        for when ``path`` is None) and let the group read it; the outcome goes to QGIS's message bar."""
         if path is None:
             start = os.path.join(self.controller.last_out_dir or os.path.expanduser("~"), "aerotri.gpkg")
             path, _filter = QFileDialog.getSaveFileName(self, tr("Save layers to GeoPackage"), start,
@@ -235,7 +281,10 @@ class AerotriDialog(QDialog):
                 return False
         if not path.lower().endswith(".gpkg"):
             path += ".gpkg"
-        return save_group(self.controller.last_group, path, self.iface.messageBar())
+        if save_group(self.controller.last_group, path, self.iface.messageBar()):
+            self.controller.last_gpkg = path
+            return True
+        return False
 
     def shutdown(self) -> None:
         """Stop listening to a running task (plugin unload); the task is cancelled."""

@@ -1,18 +1,39 @@
-"""Starting a triangulation task and turning its result into layers and messages (GUI thread)."""
+"""Starting a triangulation task and turning its result into layers and messages (GUI thread).
+
+A run's layers are read from its GeoPackage (beside the project file, named after it, or a
+chosen file), styled from the file's ``layer_styles``; they replace the group of an earlier run
+of the same project (after a confirmation when its layers were edited). "Solve again" writes
+the edits of the group's attribute tables (a control point's type, an observation's ``use``)
+into the project's tables first (the core's ``project.edit``: atomic, with a backup).
+"""
 
 from __future__ import annotations
 
 import math
 import os
 
-from qgis.core import Qgis, QgsApplication, QgsMessageLog, QgsProject
+from qgis.core import Qgis, QgsApplication, QgsLayerTreeGroup, QgsMessageLog, QgsProject
 from qgis.gui import QgsMessageBar
 from qgis.PyQt.QtCore import QCoreApplication, QObject, QUrl, pyqtSignal
 from qgis.PyQt.QtGui import QDesktopServices
-from qgis.PyQt.QtWidgets import QPushButton
+from qgis.PyQt.QtWidgets import QMessageBox, QPushButton, QTextBrowser
 
-from ..qgis_io.layers import add_to_project, solution_layers
-from .task import TriangulationTask
+from ..core import AerotriError, apply_edits, control_types
+from ..qgis_io.gpkg import GpkgError, commit_staged, discard_staged, load_gpkg_layers
+from ..qgis_io.layers import is_local, solution_crs
+from ..qgis_io.results import (
+    GPKG_PROPERTY,
+    METHOD_PROPERTY,
+    PROJECT_PROPERTY,
+    find_group,
+    group_layers,
+    place_local,
+    read_edits,
+    relate,
+    remove_group,
+    summary,
+)
+from .task import TriangulationTask, default_gpkg
 
 TITLE = "aerotri"
 MAX_BAR_WARNINGS = 3
@@ -29,16 +50,39 @@ def open_report(path: str | None) -> bool:
     return QDesktopServices.openUrl(QUrl.fromLocalFile(path))
 
 
+def wrap_in_full(widget, bar) -> None:
+    """A message bar item's text wrapped and tall enough to show all of it (QGIS 3.22 shows a
+    long message in a one-line box, cut off)."""
+    for browser in widget.findChildren(QTextBrowser):
+        browser.setLineWrapMode(QTextBrowser.WidgetWidth)
+        doc = browser.document()
+        doc.setTextWidth(max(200, bar.width() - 160))
+        browser.setMinimumHeight(min(400, int(doc.size().height()) + 10))
+
+
 def push_message(bar, text: str, level: int, duration: int = 0, report: str | None = None) -> None:
-    """Show ``text`` in ``bar``; with an "Open report" button when ``report`` exists."""
-    if report and isinstance(bar, QgsMessageBar):
+    """Show ``text`` in ``bar`` in full (wrapped); with an "Open report" button when ``report`` exists."""
+    if isinstance(bar, QgsMessageBar):
         widget = bar.createMessage(TITLE, text)
-        button = QPushButton(tr("Open report"), widget)
-        button.clicked.connect(lambda: open_report(report))
-        widget.layout().addWidget(button)
+        if report:
+            button = QPushButton(tr("Open report"), widget)
+            button.clicked.connect(lambda: open_report(report))
+            widget.layout().addWidget(button)
+        wrap_in_full(widget, bar)
         bar.pushWidget(widget, level, duration)
     else:
         bar.pushMessage(TITLE, text, level, duration)
+
+
+def ask_replace(parent, group_name: str, edited: list[str]) -> bool:
+    """Ask before replacing a result group whose layers were edited (True: replace)."""
+    answer = QMessageBox.question(
+        parent, tr("aerotri: replace the results?"),
+        tr("The layers of {group!r} were edited ({what}). Running again replaces them and the edits are lost; "
+           "use \"Solve again\" to write the edits into the project's tables first. Replace them?").format(
+            group=group_name, what=", ".join(edited)),
+        QMessageBox.Yes | QMessageBox.No, QMessageBox.No)
+    return answer == QMessageBox.Yes
 
 
 def _summary(solution) -> str:
@@ -50,12 +94,12 @@ def _summary(solution) -> str:
     return text + "."
 
 
-class RunController(QObject):
-    """Owns at most one running :class:`TriangulationTask` and what comes of it.
+def _is_engineering(crs) -> bool:
+    return crs.isValid() and crs.toWkt().upper().startswith(("ENGCRS", "ENGINEERING", "LOCAL_CS"))
 
-    On success the four result layers go into a new group named after the project; on a
-    core error the core's message goes to the message bar (Critical) and nothing is added.
-    """
+
+class RunController(QObject):
+    """Owns at most one running :class:`TriangulationTask` and what comes of it."""
 
     progressChanged = pyqtSignal(float)  # noqa: N815 - percent
     stageChanged = pyqtSignal(str)  # noqa: N815
@@ -65,15 +109,22 @@ class RunController(QObject):
         super().__init__(parent)
         self.iface = iface
         self.task: TriangulationTask | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last run (a new run starts: no report, group or error of an earlier one)."""
         self.last_layers = None
         self.last_group = None
         self.last_out_dir: str | None = None
         self.last_error: str | None = None
+        self.last_summary: dict | None = None
+        self.last_gpkg: str | None = None
+        self.last_edits = None
 
     @property
     def report_path(self) -> str | None:
         """``report.html`` of the last successful run, if the core wrote one."""
-        if not self.last_out_dir:
+        if not self.last_out_dir or self.last_layers is None:
             return None
         path = os.path.join(self.last_out_dir, "report.html")
         return path if os.path.isfile(path) else None
@@ -81,17 +132,50 @@ class RunController(QObject):
     def is_running(self) -> bool:
         return self.task is not None
 
-    def start(self, project_path: str, method: str | None, out_dir: str | None) -> bool:
+    def start(self, project_path: str, method: str | None, out_dir: str | None, gpkg_path: str | None = None,
+              confirmed: bool = False) -> bool:
         """Queue a task; False (and nothing started) when one is already running."""
         if self.task is not None:
             return False
-        task = TriangulationTask(project_path, method, out_dir, on_finished=self._finished)
+        self.reset()
+        task = TriangulationTask(project_path, method, out_dir, on_finished=self._finished,
+                                 gpkg_path=gpkg_path or default_gpkg(project_path),
+                                 transform_context=QgsProject.instance().transformContext())
+        task.confirmed = confirmed
         task.progressChanged.connect(self.progressChanged)
         task.stageChanged.connect(self.stageChanged)
         self.task = task
-        self.last_error = None
         QgsApplication.taskManager().addTask(task)
         return True
+
+    def solve_again(self, project_path: str, method: str | None, out_dir: str | None,
+                    gpkg_path: str | None = None) -> bool:
+        """Write the edits of the project's result group into its tables, then run again.
+        False (nothing written, nothing started) on an error, which goes to the message bar."""
+        if self.task is not None:
+            return False
+        group = find_group(QgsProject.instance(), project_path, "")
+        try:
+            edits = read_edits(group, control_types(project_path)) if group is not None else None
+            written = apply_edits(project_path, edits.point_types, edits.switched_off) if edits else None
+        except AerotriError as exc:
+            self.last_error = str(exc)
+            push_message(self._message_bar(), self.last_error, Qgis.Critical, 0)
+            return False
+        if written is not None and written.changed:
+            QgsMessageLog.logMessage(
+                tr("written into {tables} (backups: {backups}): {changes}").format(
+                    tables=", ".join(map(str, written.written)), backups=", ".join(map(str, written.backups)),
+                    changes=", ".join([f"{p}: {a} → {b}" for p, (a, b) in written.control_changes.items()]
+                                      + [f"{ph}/{pt}: use {a} → {b}" for (ph, pt), (a, b) in
+                                         written.use_changes.items()])), TITLE, Qgis.Info)
+        if group is not None:
+            method = method or group.customProperty(METHOD_PROPERTY) or None
+            gpkg_path = gpkg_path or group.customProperty(GPKG_PROPERTY) or None
+        started = self.start(project_path, method, out_dir, gpkg_path, confirmed=True)
+        if started:
+            self.last_edits = written
+        return started
 
     def cancel(self) -> None:
         if self.task is not None:
@@ -121,22 +205,68 @@ class RunController(QObject):
         push_message(bar, tr("{count} warning(s): {warnings}").format(count=len(warnings), warnings=shown),
                      Qgis.Warning, 0)
 
+    def _add_layers(self, task: TriangulationTask):
+        """The run's GeoPackage into place and its layers into the project, replacing the group of
+        an earlier run of the project; None (nothing changed) when the user keeps the old group."""
+        project = QgsProject.instance()
+        solution = task.solution
+        old = find_group(project, task.project_path, solution.name)
+        index = 0
+        if old is not None:
+            edits = read_edits(old, control_types(task.project_path))
+            if edits.any and not getattr(task, "confirmed", False):
+                parent = self.parent() if self.parent() is not None else None
+                if not ask_replace(parent, old.name(), edits.uncommitted or [tr("types or use flags changed")]):
+                    discard_staged(task.staged_gpkg)
+                    return None
+            index = remove_group(project, old)
+        commit_staged(task.staged_gpkg, task.gpkg_path)
+        task.staged_gpkg = None
+        layers = load_gpkg_layers(task.gpkg_path, task.gpkg_names, task.layers.all())
+        crs = solution_crs(solution.crs, solution.crs_wkt)
+        only_results = all(isinstance(node, QgsLayerTreeGroup) and node.customProperty(PROJECT_PROPERTY)
+                           for node in project.layerTreeRoot().children())
+        group = project.layerTreeRoot().insertGroup(index, solution.name)
+        group.setCustomProperty(PROJECT_PROPERTY, str(task.project_path))
+        group.setCustomProperty(GPKG_PROPERTY, str(task.gpkg_path))
+        group.setCustomProperty(METHOD_PROPERTY, task.method or "")
+        for layer in layers:
+            project.addMapLayer(layer, False)
+            group.addLayer(layer)
+        relate(project, layers)
+        note = None
+        if is_local(solution.crs) or _is_engineering(project.crs()):
+            note = place_local(project, group, layers, crs, only_results)
+        return group, layers, note
+
     def _finished(self, task: TriangulationTask) -> None:
         self.task = None
         added = False
         bar = self._message_bar()
         if task.solution is not None:
             try:
-                layers = solution_layers(task.solution)
-                group = add_to_project(layers, task.solution.name, QgsProject.instance())
+                made = self._add_layers(task)
+            except (GpkgError, AerotriError) as exc:
+                self.last_error = str(exc)
+                discard_staged(task.staged_gpkg)
             except Exception as exc:  # noqa: BLE001 - report, add nothing, keep QGIS alive
                 self.last_error = tr("could not make the result layers: {error}").format(error=exc)
+                discard_staged(task.staged_gpkg)
             else:
-                added = True
-                self.last_layers, self.last_group, self.last_out_dir = layers, group, task.out_dir
-                if bar is not None:
-                    push_message(bar, _summary(task.solution), Qgis.Success, 10, self.report_path)
-                    self._warnings(bar, task.solution.warnings)
+                if made is None:
+                    if bar is not None:
+                        push_message(bar, tr("the earlier results were kept; nothing was added."), Qgis.Info, 5)
+                else:
+                    added = True
+                    group, layers, note = made
+                    self.last_layers, self.last_group, self.last_out_dir = layers, group, task.out_dir
+                    self.last_gpkg = task.gpkg_path
+                    self.last_summary = summary(task.solution)
+                    if bar is not None:
+                        push_message(bar, _summary(task.solution), Qgis.Success, 10, self.report_path)
+                        if note:
+                            push_message(bar, note, Qgis.Info, 0)
+                        self._warnings(bar, task.solution.warnings)
         elif task.cancelled:
             if bar is not None:
                 push_message(bar, tr("run cancelled; nothing was added."), Qgis.Info, 5)
@@ -148,3 +278,8 @@ class RunController(QObject):
             if bar is not None:
                 push_message(bar, self.last_error, Qgis.Critical, 0)
         self.runFinished.emit(added)
+
+
+def result_group_layers(group):
+    """The vector layers of a result group (empty when it was removed)."""
+    return group_layers(group)

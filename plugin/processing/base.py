@@ -19,6 +19,7 @@ from qgis.core import (
     QgsProcessing,
     QgsProcessingAlgorithm,
     QgsProcessingException,
+    QgsProcessingOutputFile,
     QgsProcessingOutputNumber,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFeatureSink,
@@ -30,10 +31,20 @@ from qgis.core import (
 from qgis.PyQt.QtCore import QCoreApplication
 from qgis.PyQt.QtGui import QIcon
 
-from ..core import AerotriError, missing_dependency, run, solve, write_outputs
+from ..core import AerotriError, missing_dependency, read_project, residual_vectors, solve, write_outputs
 from ..paths import icon_path
-from ..qgis_io.layers import columns_of, features, solution_crs, table_fields
-from ..qgis_io.styles import StylePostProcessor
+from ..qgis_io.layers import (
+    columns_of,
+    display_rows,
+    features,
+    present_types,
+    solution_crs,
+    table_fields,
+    vector_features,
+    vector_fields,
+    vector_rows,
+)
+from ..qgis_io.styles import StylePostProcessor, style_qml, write_gpkg_styles
 
 METHODS = ["strip", "bundle"]  # the METHOD enum's options: values of [project] method, not translated
 
@@ -47,6 +58,8 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
     OUTPUT_PHOTOS = "OUTPUT_PHOTOS"
     OUTPUT_RESIDUALS = "OUTPUT_RESIDUALS"
     OUTPUT_MODELS = "OUTPUT_MODELS"
+    OUTPUT_FOOTPRINTS = "OUTPUT_FOOTPRINTS"
+    OUTPUT_RESIDUAL_VECTORS = "OUTPUT_RESIDUAL_VECTORS"
     OUTPUT_REPORT = "OUTPUT_REPORT"
     OUTPUT_FOLDER = "OUTPUT_FOLDER"
 
@@ -102,9 +115,20 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
         self.addParameter(QgsProcessingParameterFeatureSink(
             self.OUTPUT_MODELS, tr("Relative orientation (models)", base), QgsProcessing.TypeVector, optional=True,
             createByDefault=False))
+        self.addParameter(QgsProcessingParameterFeatureSink(
+            self.OUTPUT_FOOTPRINTS, tr("Photo footprints", base), QgsProcessing.TypeVectorPolygon, optional=True,
+            createByDefault=False))
+        self.addParameter(QgsProcessingParameterFeatureSink(
+            self.OUTPUT_RESIDUAL_VECTORS, tr("Residual vectors (control/check errors, image residuals on the "
+                                             "footprints)", base), QgsProcessing.TypeVectorLine, optional=True,
+            createByDefault=False))
+        # The report is a plain file output, not an HTML output: QGIS 3.22's batch dialog calls
+        # ProcessingResults.addResult() without its timestamp for HTML outputs, raises a TypeError
+        # and hangs (processing/gui/BatchAlgorithmDialog.py, loadHTMLResults).
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT_REPORT, tr("Report", base), fileFilter=tr("HTML files (*.html)", base), optional=True,
-            createByDefault=False))
+            createByDefault=False), createOutput=False)
+        self.addOutput(QgsProcessingOutputFile(self.OUTPUT_REPORT, tr("Report", base)))
         self.addParameter(QgsProcessingParameterFolderDestination(
             self.OUTPUT_FOLDER, tr("Folder for all outputs of the command line (CSV, JSON, GeoJSON, HTML)", base),
             optional=True, createByDefault=False))
@@ -142,7 +166,9 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
 
         try:
             if isinstance(project, (str, os.PathLike)):
-                return run(project, method=method, progress=progress, cancel=feedback.isCanceled)
+                project = read_project(project, method)
+                method = None
+            self.project = project
             return solve(project, method=method, progress=progress, cancel=feedback.isCanceled)
         except AerotriError as exc:
             raise QgsProcessingException(str(exc)) from exc
@@ -150,11 +176,14 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
             raise QgsProcessingException(missing_dependency(exc)) from exc
 
     def write_results(self, solution, parameters: dict, context, feedback) -> dict[str, Any]:
-        """Fill the requested sinks, report and folder; return the algorithm's results."""
+        """Fill the requested sinks (their styles into GeoPackage outputs), report and folder;
+        return the algorithm's results."""
         crs = solution_crs(solution.crs, solution.crs_wkt)
         results: dict[str, Any] = {}
+        styled: list[tuple[str, str, str]] = []  # (destination, style, QML)
+        sinks = []
         for name, (table, with_geometry, style) in self.SINKS.items():
-            rows = solution.table(table)
+            rows = display_rows(solution, table)
             fields = table_fields(rows, columns_of(rows, table))
             wkb = QgsWkbTypes.PointZ if with_geometry else QgsWkbTypes.NoGeometry
             sink, dest_id = self.parameterAsSink(parameters, name, context, fields, wkb, crs)
@@ -163,16 +192,87 @@ class AerotriAlgorithm(QgsProcessingAlgorithm):
                     raise QgsProcessingException(self.invalidSinkError(parameters, name))
                 continue
             for feat in features(rows, fields, with_geometry):
+                if feedback.isCanceled():
+                    raise QgsProcessingException(self.tr("cancelled", "AerotriAlgorithm"))
                 if not sink.addFeature(feat, QgsFeatureSink.FastInsert):
                     raise QgsProcessingException(self.writeFeatureError(sink, parameters, name))
+            sinks.append(sink)
             results[name] = dest_id
-            if style and context.willLoadLayerOnCompletion(dest_id):
-                context.layerToLoadOnCompletionDetails(dest_id).setPostProcessor(StylePostProcessor.create(style))
+            present = present_types(rows) if table == "points" else None
+            if style:
+                styled.append((dest_id, style, style_qml(style, present)))
+                if context.willLoadLayerOnCompletion(dest_id):
+                    context.layerToLoadOnCompletionDetails(dest_id).setPostProcessor(
+                        StylePostProcessor.create(style, present))
+        results.update(self._write_footprints(solution, parameters, context, crs, sinks, styled))
+        results.update(self._write_vectors(solution, parameters, context, feedback, crs, sinks, styled))
+        del sinks[:]  # closes the sinks' files before their styles are written into them
+        self._store_styles(styled, feedback)
         results.update(self._write_files(solution, parameters, context, feedback))
         results.update(self._numbers(solution.report))
         for warning in solution.warnings:
             feedback.pushInfo(self.tr("warning: {warning}", "AerotriAlgorithm").format(warning=warning))
         return results
+
+    def _write_footprints(self, solution, parameters, context, crs, sinks, styled) -> dict[str, Any]:
+        from qgis.core import QgsFeature, QgsField, QgsFields, QgsGeometry
+        from qgis.PyQt.QtCore import QVariant
+
+        fields = QgsFields()
+        fields.append(QgsField("photo", QVariant.String))
+        fields.append(QgsField("strip", QVariant.String))
+        sink, dest_id = self.parameterAsSink(parameters, self.OUTPUT_FOOTPRINTS, context, fields,
+                                             QgsWkbTypes.PolygonZ, crs)
+        if sink is None:
+            return {}
+        for fp in solution.footprints:
+            feat = QgsFeature(fields)
+            feat.setAttributes([str(fp["photo"]), str(fp["strip"])])
+            feat.setGeometry(QgsGeometry.fromWkt(
+                "PolygonZ ((" + ", ".join(f"{e!r} {n!r} {h!r}" for e, n, h in fp["ring"]) + "))"))
+            if not sink.addFeature(feat, QgsFeatureSink.FastInsert):
+                raise QgsProcessingException(self.writeFeatureError(sink, parameters, self.OUTPUT_FOOTPRINTS))
+        sinks.append(sink)
+        styled.append((dest_id, "footprints", style_qml("footprints")))
+        if context.willLoadLayerOnCompletion(dest_id):
+            context.layerToLoadOnCompletionDetails(dest_id).setPostProcessor(StylePostProcessor.create("footprints"))
+        return {self.OUTPUT_FOOTPRINTS: dest_id}
+
+    def _write_vectors(self, solution, parameters, context, feedback, crs, sinks, styled) -> dict[str, Any]:
+        fields = vector_fields()
+        sink, dest_id = self.parameterAsSink(parameters, self.OUTPUT_RESIDUAL_VECTORS, context, fields,
+                                             QgsWkbTypes.LineString, crs)
+        if sink is None:
+            return {}
+        project = getattr(self, "project", None)
+        if project is None:
+            raise QgsProcessingException(self.tr("residual vectors need the project", "AerotriAlgorithm"))
+        ground, image = residual_vectors(project, solution)
+        for feat in vector_features(vector_rows(ground, image), fields):
+            if feedback.isCanceled():
+                raise QgsProcessingException(self.tr("cancelled", "AerotriAlgorithm"))
+            if not sink.addFeature(feat, QgsFeatureSink.FastInsert):
+                raise QgsProcessingException(self.writeFeatureError(sink, parameters, self.OUTPUT_RESIDUAL_VECTORS))
+        sinks.append(sink)
+        styled.append((dest_id, "residual_vectors", style_qml("residual_vectors")))
+        if context.willLoadLayerOnCompletion(dest_id):
+            context.layerToLoadOnCompletionDetails(dest_id).setPostProcessor(
+                StylePostProcessor.create("residual_vectors"))
+        return {self.OUTPUT_RESIDUAL_VECTORS: dest_id}
+
+    def _store_styles(self, styled, feedback) -> None:
+        """Each GeoPackage output with its style as the layer's default (``layer_styles``)."""
+        for dest_id, style, qml in styled:
+            path, _, rest = str(dest_id).partition("|")
+            if not path.lower().endswith(".gpkg") or not os.path.isfile(path):
+                continue
+            layer = rest.split("layername=", 1)[1].split("|")[0] if "layername=" in rest else \
+                os.path.splitext(os.path.basename(path))[0]
+            try:
+                write_gpkg_styles(path, {layer: ("geom", qml)})
+            except RuntimeError as exc:
+                feedback.pushInfo(self.tr("aerotri: the {style} style could not be stored in {path}: {error}",
+                                          "AerotriAlgorithm").format(style=style, path=path, error=exc))
 
     def _write_files(self, solution, parameters: dict, context, feedback) -> dict[str, Any]:
         report = self.parameterAsFileOutput(parameters, self.OUTPUT_REPORT, context)

@@ -26,9 +26,16 @@ class TriangulateAlgorithm(AerotriAlgorithm):
             "<b>OUTPUT_PHOTOS</b>: camera stations with omega, phi, kappa (degrees).<br>"
             "<b>OUTPUT_RESIDUALS</b>: image residuals per photo and point (µm), a table.<br>"
             "<b>OUTPUT_MODELS</b>: the relative orientation of each model, a table.<br>"
+            "<b>OUTPUT_FOOTPRINTS</b>: each photo's footprint on the mean height of its points (PolygonZ).<br>"
+            "<b>OUTPUT_RESIDUAL_VECTORS</b>: lines: each control and check point's error (given − computed) "
+            "from the point, and each image residual on its photo's footprint, exaggerated (field "
+            "<code>exaggeration</code>); <code>flagged</code> = 1 where the w-test flags it.<br>"
             "<b>OUTPUT_REPORT</b>: report.html; <b>OUTPUT_FOLDER</b>: every file the command line writes.<br>"
-            "Coordinates are in the project CRS; a <code>LOCAL</code> project gives layers in the engineering "
-            "CRS \"aerotri LOCAL\" (metres, not georeferenced)."
+            "GeoPackage outputs carry their style (layer_styles). "
+            "Coordinates are in the project CRS. A <code>LOCAL</code> project gives layers in the engineering "
+            "CRS \"aerotri LOCAL\" (Cartesian metres, not georeferenced): QGIS draws them only in a project "
+            "whose CRS is \"aerotri LOCAL\" (an empty project takes it from the first layer), never over "
+            "georeferenced layers."
         )
 
     def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name

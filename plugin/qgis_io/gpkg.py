@@ -25,8 +25,9 @@ from qgis.core import (
 from qgis.PyQt import sip
 from qgis.PyQt.QtCore import QCoreApplication
 
-from .layers import FOOTPRINT_NAME, TABLE_PROPERTY, TABLES
+from .layers import FOOTPRINT_NAME, TABLE_PROPERTY, TABLES, VECTORS_NAME
 from .layers import tr as layer_tr
+from .styles import style_qml, write_gpkg_styles
 
 TITLE = "aerotri"
 
@@ -39,11 +40,21 @@ class GpkgError(RuntimeError):
     """A layer could not be written; the message names the layer and says why."""
 
 
+class GpkgCancelled(GpkgError):
+    """The writing was cancelled (its feedback was cancelled); nothing was moved into place."""
+
+
+#: table -> style file of the result layers (the layer property aerotri/table)
+TABLE_STYLES = {"points": "points", "photos": "photos", "footprints": "footprints",
+                "residual_vectors": "residual_vectors"}
+
+
 def _table_by_layer_name() -> dict[str, str]:
     """Result layer name (as made, i.e. translated) → table name: for result layers that lost
     their custom property."""
     names = {layer_tr(name): table for table, (name, _geometry, _style) in TABLES.items()}
     names[layer_tr(FOOTPRINT_NAME)] = "footprints"
+    names[layer_tr(VECTORS_NAME)] = "residual_vectors"
     return names
 
 
@@ -59,12 +70,15 @@ def gpkg_layer_name(layer: QgsVectorLayer, taken: set[str]) -> str:
     return name
 
 
-def write_gpkg(layers: Sequence[QgsVectorLayer], path: str | os.PathLike,
-               context: QgsCoordinateTransformContext) -> list[str]:
-    """Write ``layers`` into the GeoPackage ``path`` (replaced as a whole); return the layer
-    names used in it, in order.
+def stage_gpkg(layers: Sequence[QgsVectorLayer], path: str | os.PathLike, context: QgsCoordinateTransformContext,
+               feedback=None, styles: dict[str, str] | None = None) -> tuple[Path, list[str]]:
+    """Write ``layers`` into a new GeoPackage in a staging folder beside ``path`` (with their
+    styles in ``layer_styles``); return (the staged file, the layer names used in it).
+    Safe on a worker thread (no layer is styled or added to a project here).
 
-    :raises GpkgError: no layers, or a layer could not be written (``path`` is then untouched).
+    :param feedback: a QgsFeedback whose cancellation stops the writing (:class:`GpkgCancelled`).
+    :param styles: GeoPackage layer name → QML text; default: each result layer's style file.
+    :raises GpkgError: no layers, or a layer could not be written (nothing is left behind).
     """
     if not layers:
         raise GpkgError(tr("there are no layers to save"))
@@ -75,31 +89,102 @@ def write_gpkg(layers: Sequence[QgsVectorLayer], path: str | os.PathLike,
     except OSError as exc:
         raise GpkgError(tr("{folder} cannot be written: {reason}").format(
             folder=target.parent, reason=exc.strerror or exc)) from None
+    staged = stage / target.name
+    names: list[str] = []
+    qml: dict[str, tuple[str, str]] = {}
     try:
-        staged = stage / target.name
-        names: list[str] = []
         for layer in layers:
+            if feedback is not None and feedback.isCanceled():
+                raise GpkgCancelled(tr("cancelled"))
             name = gpkg_layer_name(layer, set(names))
             options = QgsVectorFileWriter.SaveVectorOptions()
             options.driverName = "GPKG"
             options.fileEncoding = "UTF-8"
             options.layerName = name
+            if feedback is not None:
+                options.feedback = feedback
             options.actionOnExistingFile = (QgsVectorFileWriter.CreateOrOverwriteLayer if names
                                             else QgsVectorFileWriter.CreateOrOverwriteFile)
             error, message, _file, _layer = QgsVectorFileWriter.writeAsVectorFormatV3(
                 layer, str(staged), context, options)
+            if feedback is not None and feedback.isCanceled():
+                raise GpkgCancelled(tr("cancelled"))
             if error != QgsVectorFileWriter.NoError:
                 reason = message or tr("error code {code}").format(code=int(error))
                 raise GpkgError(tr("layer {name!r} could not be written to {path}: {reason}").format(
                     name=layer.name(), path=target, reason=reason))
             names.append(name)
-        os.replace(staged, target)
+            text = (styles or {}).get(name)
+            table = layer.customProperty(TABLE_PROPERTY)
+            if text is None and table in TABLE_STYLES:
+                present = {str(v) for v in layer.uniqueValues(layer.fields().indexOf("type"))} \
+                    if table == "points" and layer.fields().indexOf("type") >= 0 else None
+                text = style_qml(TABLE_STYLES[table], present)
+            if text is not None:
+                qml[name] = ("geom" if layer.isSpatial() else "", text)
+        if qml:
+            write_gpkg_styles(str(staged), qml)
     except OSError as exc:
+        discard_staged(staged)
         raise GpkgError(tr("{path} cannot be written: {reason}").format(path=target, reason=exc.strerror or exc)) \
             from None
+    except RuntimeError:
+        discard_staged(staged)
+        raise
+    return staged, names
+
+
+def commit_staged(staged: Path, path: str | os.PathLike) -> None:
+    """Move a staged GeoPackage into place (atomic) and remove its staging folder.
+
+    :raises GpkgError: it cannot be moved (the staging folder is removed, ``path`` untouched)."""
+    try:
+        os.replace(staged, path)
+    except OSError as exc:
+        raise GpkgError(tr("{path} cannot be written: {reason}").format(path=path, reason=exc.strerror or exc)) \
+            from None
     finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        shutil.rmtree(Path(staged).parent, ignore_errors=True)
+
+
+def discard_staged(staged) -> None:
+    """Remove a staged GeoPackage and its staging folder."""
+    if staged:
+        shutil.rmtree(Path(staged).parent, ignore_errors=True)
+
+
+def write_gpkg(layers: Sequence[QgsVectorLayer], path: str | os.PathLike,
+               context: QgsCoordinateTransformContext) -> list[str]:
+    """Write ``layers`` into the GeoPackage ``path`` (replaced as a whole), each result layer
+    with its style in ``layer_styles``; return the layer names used in it, in order.
+
+    :raises GpkgError: no layers, or a layer could not be written (``path`` is then untouched).
+    """
+    staged, names = stage_gpkg(layers, path, context)
+    commit_staged(staged, path)
     return names
+
+
+def load_gpkg_layers(path: str | os.PathLike, names: Sequence[str], like: Sequence[QgsVectorLayer]) \
+        -> list[QgsVectorLayer]:
+    """The layers ``names`` of the GeoPackage ``path``, named, described and tagged as ``like``
+    (the layers they were written from, same order); their styles come from the file.
+
+    :raises GpkgError: a layer cannot be read back.
+    """
+    out = []
+    for name, model in zip(names, like):
+        layer = QgsVectorLayer(f"{path}|layername={name}", model.name(), "ogr")
+        if not layer.isValid():
+            raise GpkgError(tr("layer {name!r} of {path} cannot be read").format(name=name, path=path))
+        for key in model.customPropertyKeys():
+            layer.setCustomProperty(key, model.customProperty(key))
+        layer.setAbstract(model.abstract())
+        metadata = layer.metadata()
+        metadata.setAbstract(model.abstract())
+        layer.setMetadata(metadata)
+        out.append(layer)
+    return out
 
 
 def group_vector_layers(group) -> list[QgsVectorLayer]:
@@ -112,11 +197,14 @@ def group_vector_layers(group) -> list[QgsVectorLayer]:
     return [node.layer() for node in group.findLayers() if isinstance(node.layer(), QgsVectorLayer)]
 
 
-def save_group(group, path: str, bar) -> bool:
-    """Save every vector layer of ``group`` into the GeoPackage ``path``; a success line or
+def save_group(group, path: str, bar, iface=None) -> bool:
+    """Save every vector layer of ``group`` into the GeoPackage ``path`` with their styles and
+    swap the group's layers to the file's (so that the project keeps them); a success line or
     the failure in ``bar`` (QGIS's message bar). Never raises."""
     try:
-        names = write_gpkg(group_vector_layers(group), path, QgsProject.instance().transformContext())
+        layers = group_vector_layers(group)
+        names = write_gpkg(layers, path, QgsProject.instance().transformContext())
+        swap_to_file(group, layers, path, names)
     except GpkgError as exc:
         bar.pushMessage(TITLE, str(exc), Qgis.Critical, 0)
         return False
@@ -125,6 +213,27 @@ def save_group(group, path: str, bar) -> bool:
         bar.pushMessage(TITLE, tr("unexpected error while saving {path}: {error}").format(
             path=path, error=f"{type(exc).__name__}: {exc}"), Qgis.Critical, 0)
         return False
-    bar.pushMessage(TITLE, tr("saved {count} layers ({names}) to {path}").format(
+    bar.pushMessage(TITLE, tr("saved {count} layers ({names}) to {path}; the group's layers now read it").format(
         count=len(names), names=", ".join(names), path=path), Qgis.Success, 10)
     return True
+
+
+def swap_to_file(group, layers: Sequence[QgsVectorLayer], path: str, names: Sequence[str]) -> list[QgsVectorLayer]:
+    """Replace ``layers`` of ``group`` by the same layers read from the GeoPackage ``path``
+    (same place in the group, same names and properties); return the new layers."""
+    from .results import relate
+
+    project = QgsProject.instance()
+    loaded = load_gpkg_layers(path, names, layers)
+    for old, new in zip(layers, loaded):
+        node = group.findLayer(old.id())
+        index = group.children().index(node) if node is not None else len(group.children())
+        project.addMapLayer(new, False)
+        group.insertLayer(index, new)
+        if node is not None:
+            new_node = group.findLayer(new.id())
+            new_node.setItemVisibilityChecked(node.itemVisibilityChecked())
+        project.removeMapLayer(old.id())
+    group.setCustomProperty("aerotri/gpkg", str(path))
+    relate(project, loaded)
+    return loaded

@@ -18,9 +18,9 @@ from qgis.core import (
     QgsFeature,
     QgsField,
     QgsFields,
-    QgsFillSymbol,
     QgsGeometry,
     QgsLayerTreeGroup,
+    QgsLineString,
     QgsPoint,
     QgsProject,
     QgsVectorLayer,
@@ -28,7 +28,7 @@ from qgis.core import (
 )
 from qgis.PyQt.QtCore import QT_TRANSLATE_NOOP, QCoreApplication, QVariant
 
-from ..core import COLUMNS
+from ..core import COLUMNS, natural_key
 from .styles import apply_style
 
 CONTEXT = "aerotri_layers"
@@ -39,7 +39,10 @@ def tr(text: str) -> str:
 
 
 # Columns that are ids or labels: always text, so "0012" stays "0012".
-STRING_COLUMNS = frozenset({"point", "photo", "type", "left", "right", "strip", "camera", "mark"})
+STRING_COLUMNS = frozenset({"point", "photo", "type", "left", "right", "strip", "camera", "mark", "kind",
+                            "component"})
+#: table -> the id columns its rows are sorted by, naturally ("2" before "10"); models keep the core's order
+SORT_KEYS = {"points": ("point",), "photos": ("photo",), "image_residuals": ("photo", "point")}
 
 #: table name -> (layer name, untranslated; has a PointZ geometry from E, N, H; style name or None)
 TABLES = {
@@ -48,6 +51,11 @@ TABLES = {
     "models": (QT_TRANSLATE_NOOP(CONTEXT, "relative orientation (models)"), False, None),
     "image_residuals": (QT_TRANSLATE_NOOP(CONTEXT, "image residuals"), False, None),
 }
+VECTORS_NAME = QT_TRANSLATE_NOOP(CONTEXT, "residual vectors")
+#: the columns of the residual-vector layer (docs/notes/results13.md)
+VECTOR_COLUMNS = ["kind", "point", "photo", "type", "component", "size_m", "size_um", "res_E", "res_N", "res_H",
+                  "vx_um", "vy_um", "w_x", "w_y", "redundancy", "blunder", "flagged", "exaggeration", "use"]
+USE_FIELD = "use"  # image observations: 1 in use; set 0 in the attribute table and "Solve again" to switch off
 #: the custom layer property holding the table name ("points", …, "footprints")
 TABLE_PROPERTY = "aerotri/table"
 
@@ -178,10 +186,11 @@ class SolutionLayers:
     models: QgsVectorLayer
     image_residuals: QgsVectorLayer
     footprints: QgsVectorLayer | None = None
+    vectors: QgsVectorLayer | None = None
 
     def all(self) -> list[QgsVectorLayer]:
-        footprints = [self.footprints] if self.footprints is not None else []
-        return [self.points, self.photos, *footprints, self.models, self.image_residuals]
+        optional = [layer for layer in (self.vectors, self.footprints) if layer is not None]
+        return [self.points, self.photos, *optional, self.models, self.image_residuals]
 
 
 def memory_layer(
@@ -215,40 +224,137 @@ def _abstract(solution, table: str) -> str:
     return text
 
 
-def solution_layers(solution) -> SolutionLayers:
-    """Build (but do not add) the four layers of ``solution``; styles applied.
+def sorted_rows(rows: Sequence[dict], table: str) -> list[dict]:
+    """``rows`` in the natural order of the table's ids (:data:`SORT_KEYS`)."""
+    keys = SORT_KEYS.get(table)
+    if not keys:
+        return list(rows)
+    return sorted(rows, key=lambda r: [natural_key(str(r.get(k, ""))) for k in keys])
 
+
+def display_rows(solution, table: str, unused: frozenset = frozenset()) -> list[dict]:
+    """The rows of a table as the layers show them: naturally sorted; image observations with
+    ``use`` = 1; tie points that are UNUSED rows of the control table typed UNUSED."""
+    rows = sorted_rows(solution.table(table), table)
+    if table == "points" and unused:
+        rows = [dict(r, type="UNUSED") if r.get("type") == "TIE" and r.get("point") in unused else r for r in rows]
+    if table == "image_residuals":
+        rows = [dict(r, **{USE_FIELD: 1}) for r in rows]
+    return rows
+
+
+def describe(layer: QgsVectorLayer, solution, table: str, abstract_table: str | None = None) -> None:
+    """Table property, abstract (layer and metadata)."""
+    layer.setCustomProperty(TABLE_PROPERTY, table)
+    layer.setAbstract(_abstract(solution, abstract_table or table))
+    metadata = layer.metadata()
+    metadata.setAbstract(layer.abstract())
+    layer.setMetadata(metadata)
+
+
+def solution_layers(solution, vectors=None, unused: frozenset = frozenset(), styled: bool = True) -> SolutionLayers:
+    """Build (but do not add) the layers of ``solution`` as memory layers.
+
+    :param vectors: (ground vectors, image vectors) of the core, for the residual-vector layer.
+    :param unused: tie points that are UNUSED rows of the control table (shown as UNUSED).
+    :param styled: apply the styles (False on a worker thread: styles go into the GeoPackage).
     :raises RuntimeError: a layer could not be made (nothing is then added anywhere).
     """
     crs = solution_crs(solution.crs, solution.crs_wkt)
     made = {}
     for table, (name, with_geometry, style) in TABLES.items():
-        rows = solution.table(table)
+        rows = display_rows(solution, table, unused)
         layer = memory_layer(rows, columns_of(rows, table), tr(name), with_geometry, crs)
-        layer.setCustomProperty(TABLE_PROPERTY, table)
-        layer.setAbstract(_abstract(solution, table))
-        metadata = layer.metadata()
-        metadata.setAbstract(layer.abstract())
-        layer.setMetadata(metadata)
-        if style:
-            apply_style(layer, style)
+        describe(layer, solution, table)
+        if style and styled:
+            apply_style(layer, style, present_types(rows) if table == "points" else None)
         made[table] = layer
-    made["footprints"] = footprint_layer(solution, crs)
+    made["footprints"] = footprint_layer(solution, crs, styled)
+    if vectors is not None:
+        made["vectors"] = vector_layer(solution, vectors[0], vectors[1], crs, styled)
     return SolutionLayers(**made)
+
+
+def present_types(rows: Sequence[dict]) -> set[str]:
+    """The point types that occur in ``rows`` (the legend lists only these)."""
+    return {str(r.get("type") or "") for r in rows}
+
+
+def _line(start, end) -> QgsGeometry:
+    return QgsGeometry(QgsLineString([QgsPoint(*start), QgsPoint(*end)]))
+
+
+def vector_rows(ground, image) -> list[dict]:
+    """One row per vector record of the core (ground first, then image), for the layer and sinks."""
+    rows = []
+    for v in ground:
+        rows.append({"kind": "ground", "point": v.point, "photo": None, "type": v.type, "component": v.component,
+                     "size_m": v.size_m, "size_um": None, "res_E": v.res_e_m, "res_N": v.res_n_m, "res_H": v.res_h_m,
+                     "vx_um": None, "vy_um": None, "w_x": None, "w_y": None, "redundancy": None, "blunder": "",
+                     "flagged": int(v.flagged), "exaggeration": v.exaggeration, "use": None,
+                     "_line": (v.start_en_m, v.end_en_m)})
+    for v in image:
+        rows.append({"kind": "image", "point": v.point, "photo": v.photo, "type": None, "component": None,
+                     "size_m": None, "size_um": v.size_um, "res_E": None, "res_N": None, "res_H": None,
+                     "vx_um": v.vx_um, "vy_um": v.vy_um, "w_x": v.w_x, "w_y": v.w_y, "redundancy": v.redundancy,
+                     "blunder": v.blunder, "flagged": int(v.blunder == "yes"), "exaggeration": v.exaggeration,
+                     "use": 1, "_line": (v.start_en_m, v.end_en_m)})
+    rows.sort(key=lambda r: (r["kind"] != "ground", natural_key(str(r["photo"] or "")), natural_key(r["point"])))
+    return rows
+
+
+def vector_fields() -> QgsFields:
+    fields = QgsFields()
+    for name in VECTOR_COLUMNS:
+        ftype = QVariant.String if name in STRING_COLUMNS or name == "blunder" else (
+            QVariant.Int if name in ("flagged", "use") else QVariant.Double)
+        fields.append(QgsField(name, ftype))
+    return fields
+
+
+def vector_features(rows: Sequence[dict], fields: QgsFields) -> Iterator[QgsFeature]:
+    types = [fields.at(i).type() for i in range(fields.count())]
+    for row in rows:
+        feat = QgsFeature(fields)
+        feat.setAttributes([_qvalue(row.get(name), t) for name, t in zip(fields.names(), types)])
+        feat.setGeometry(_line(*row["_line"]))
+        yield feat
+
+
+def vector_layer(solution, ground, image, crs: QgsCoordinateReferenceSystem, styled: bool = True) -> QgsVectorLayer:
+    """Lines: control/check point errors from each point, image residuals on the footprints (core geometry)."""
+    layer = QgsVectorLayer("LineString", tr(VECTORS_NAME), "memory")
+    layer.setCrs(crs)
+    provider = layer.dataProvider()
+    provider.addAttributes(vector_fields().toList())
+    layer.updateFields()
+    rows = vector_rows(ground, image)
+    ok, _ = provider.addFeatures(list(vector_features(rows, layer.fields())))
+    if not ok:
+        raise RuntimeError(tr("could not add the features of layer {name!r}").format(name=layer.name()))
+    layer.updateExtents()
+    ground_x = ground[0].exaggeration if ground else None
+    image_x = image[0].exaggeration if image else None
+    describe(layer, solution, "residual_vectors", tr(
+        "residual vectors: control and check point errors ×{ground} from each point; image residuals ×{image} "
+        "on the photo footprints").format(ground=f"{ground_x:g}" if ground_x else "–",
+                                          image=f"{image_x:g}" if image_x else "–"))
+    if styled:
+        apply_style(layer, "residual_vectors")
+    return layer
 
 
 FOOTPRINT_NAME = QT_TRANSLATE_NOOP(CONTEXT, "photo footprints")
 
 
-def footprint_layer(solution, crs: QgsCoordinateReferenceSystem) -> QgsVectorLayer | None:
+def footprint_layer(solution, crs: QgsCoordinateReferenceSystem, styled: bool = True) -> QgsVectorLayer | None:
     """PolygonZ of each photo's ground footprint (computed by the core), outlined, not filled."""
     if not getattr(solution, "footprints", None):
         return None
     layer = QgsVectorLayer("PolygonZ?field=photo:string(64)&field=strip:string(64)", tr(FOOTPRINT_NAME), "memory")
-    layer.setCustomProperty(TABLE_PROPERTY, "footprints")
     layer.setCrs(crs)
     feats = []
-    for fp in solution.footprints:
+    for fp in sorted(solution.footprints, key=lambda f: natural_key(str(f["photo"]))):
         feat = QgsFeature(layer.fields())
         feat.setAttributes([fp["photo"], fp["strip"]])
         wkt = "PolygonZ ((" + ", ".join(f"{e!r} {n!r} {h!r}" for e, n, h in fp["ring"]) + "))"
@@ -258,10 +364,9 @@ def footprint_layer(solution, crs: QgsCoordinateReferenceSystem) -> QgsVectorLay
     if not ok:
         raise RuntimeError(tr("could not add the features of layer {name!r}").format(name=layer.name()))
     layer.updateExtents()
-    layer.setAbstract(_abstract(solution, tr("photo footprints (the format's corners on the mean ground height)")))
-    symbol = QgsFillSymbol.createSimple({"color": "0,0,0,0", "outline_color": "31,120,180,200",
-                                         "outline_width": "0.3"})
-    layer.renderer().setSymbol(symbol)
+    describe(layer, solution, "footprints", tr("photo footprints (the format's corners on the mean ground height)"))
+    if styled:
+        apply_style(layer, "footprints")
     return layer
 
 

@@ -31,8 +31,8 @@ SAMPLE = REPO / "resources" / "sample" / "project.toml"
 SCREENSHOTS = BUILD / "screenshots"
 QGIS_PLUGINS = "/usr/share/qgis/python/plugins"  # Processing itself
 RUN_TIMEOUT_MS = 180_000
-LAYER_NAMES = ["ground points", "camera stations", "photo footprints", "relative orientation (models)",
-               "image residuals"]
+LAYER_NAMES = ["ground points", "camera stations", "residual vectors", "photo footprints",
+               "relative orientation (models)", "image residuals"]
 
 
 def open_dialog(plugin):

@@ -31,8 +31,9 @@ SXB_HAND = REPO / "tests" / "data" / "sxb" / "project.toml"
 SXB_CAMERA = dict(focal=123.9392, pixel=0.006, size=(8858, 12996), pp=(26.577, 38.811), corner=True)
 SXB_CLI = ["--focal-mm", "123.9392", "--pixel-size-mm", "0.006", "--image-size-px", "8858", "12996",
            "--principal-point-corner-mm", "26.577", "38.811"]
-GPKG_LAYERS = {"ground points": "points", "camera stations": "photos", "photo footprints": "footprints",
-               "relative orientation (models)": "models", "image residuals": "image_residuals"}
+GPKG_LAYERS = {"ground points": "points", "camera stations": "photos", "residual vectors": "residual_vectors",
+               "photo footprints": "footprints", "relative orientation (models)": "models",
+               "image residuals": "image_residuals"}
 
 
 # ---------------------------------------------------------------------------------------
@@ -381,7 +382,7 @@ def test_save_layers_to_geopackage(plugin, iface, qtbot, sample_project, tmp_pat
     assert gpkg.is_file()
     assert sorted(p.name for p in gpkg.parent.iterdir()) == ["result.gpkg"]  # no staging left
 
-    assert sorted(gpkg_sublayers(gpkg)) == sorted(GPKG_LAYERS.values())
+    assert sorted(gpkg_sublayers(gpkg)) == sorted([*GPKG_LAYERS.values(), "layer_styles"])
     for name, table in GPKG_LAYERS.items():
         original = group[name]
         saved = QgsVectorLayer(f"{gpkg}|layername={table}", table, "ogr")

@@ -28,10 +28,12 @@ from qgis.PyQt.QtWidgets import (
 OPEN, CLOSE = "⟦", "⟧"
 ALGORITHM_PARAMETERS = {
     "aerotri:triangulate": ["PROJECT", "METHOD", "OUTPUT_POINTS", "OUTPUT_PHOTOS", "OUTPUT_RESIDUALS",
-                            "OUTPUT_MODELS", "OUTPUT_REPORT", "OUTPUT_FOLDER"],
+                            "OUTPUT_MODELS", "OUTPUT_FOOTPRINTS", "OUTPUT_RESIDUAL_VECTORS", "OUTPUT_REPORT",
+                            "OUTPUT_FOLDER"],
     "aerotri:triangulate_layer_control": ["PROJECT", "CONTROL", "FIELD_POINT", "FIELD_E", "FIELD_N", "FIELD_H",
                                           "FIELD_TYPE", "DEFAULT_TYPE", "METHOD", "OUTPUT_POINTS", "OUTPUT_PHOTOS",
-                                          "OUTPUT_RESIDUALS", "OUTPUT_MODELS", "OUTPUT_REPORT", "OUTPUT_FOLDER"],
+                                          "OUTPUT_RESIDUALS", "OUTPUT_MODELS", "OUTPUT_FOOTPRINTS",
+                                          "OUTPUT_RESIDUAL_VECTORS", "OUTPUT_REPORT", "OUTPUT_FOLDER"],
 }
 
 

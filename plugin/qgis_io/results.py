@@ -1,0 +1,233 @@
+"""A result group in the QGIS project: relations between its layers, replacing it, the edits
+a user made in its attribute tables, a LOCAL result's CRS, and the summary of a solution.
+
+No photogrammetry here: relations join layers on their id columns, edits are read from the
+attribute tables and compared with the project's tables as the core reads them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from qgis.core import (
+    QgsCoordinateReferenceSystem,
+    QgsLayerTreeGroup,
+    QgsProject,
+    QgsRelation,
+    QgsVectorLayer,
+)
+from qgis.PyQt import sip
+from qgis.PyQt.QtCore import QCoreApplication
+
+from .layers import TABLE_PROPERTY, USE_FIELD
+
+PROJECT_PROPERTY = "aerotri/project"  # the aerotri project file of a result group
+GPKG_PROPERTY = "aerotri/gpkg"  # the GeoPackage its layers read
+METHOD_PROPERTY = "aerotri/method"  # the method override it was solved with ("" = the project's)
+
+#: (relation id suffix, name, referenced table, referencing table, field)
+RELATIONS = [
+    ("point_observations", "observations of the point", "points", "image_residuals", "point"),
+    ("point_vectors", "residual vectors of the point", "points", "residual_vectors", "point"),
+    ("photo_observations", "observations on the photo", "photos", "image_residuals", "photo"),
+    ("photo_vectors", "image residual vectors on the photo", "photos", "residual_vectors", "photo"),
+]
+
+
+def tr(text: str) -> str:
+    return QCoreApplication.translate("aerotri_results", text)
+
+
+def by_table(layers: Sequence[QgsVectorLayer]) -> dict[str, QgsVectorLayer]:
+    return {str(layer.customProperty(TABLE_PROPERTY)): layer for layer in layers
+            if layer.customProperty(TABLE_PROPERTY)}
+
+
+def relate(project: QgsProject, layers: Sequence[QgsVectorLayer]) -> list[QgsRelation]:
+    """QGIS relations between the result layers: a point's (photo's) observations and vectors;
+    the attribute form of a point then lists them with their w-tests."""
+    tables = by_table(layers)
+    made = []
+    manager = project.relationManager()
+    for suffix, name, parent, child, column in RELATIONS:
+        if parent not in tables or child not in tables:
+            continue
+        relation = QgsRelation()
+        relation.setId(f"aerotri_{tables[parent].id()}_{suffix}")
+        relation.setName(tr(name))
+        relation.setReferencedLayer(tables[parent].id())
+        relation.setReferencingLayer(tables[child].id())
+        relation.addFieldPair(column, column)
+        if relation.isValid():
+            manager.addRelation(relation)
+            made.append(relation)
+    return made
+
+
+def find_group(project: QgsProject, project_path: str, name: str) -> QgsLayerTreeGroup | None:
+    """The result group of ``project_path`` (its property), else an aerotri group called ``name``."""
+    root = project.layerTreeRoot()
+    groups = [g for g in root.children() if isinstance(g, QgsLayerTreeGroup)]
+    for group in groups:
+        if group.customProperty(PROJECT_PROPERTY) == str(project_path):
+            return group
+    for group in groups:
+        if group.name() == name and group.customProperty(PROJECT_PROPERTY):
+            return group
+    return None
+
+
+def group_layers(group) -> list[QgsVectorLayer]:
+    if group is None or sip.isdeleted(group):
+        return []
+    return [node.layer() for node in group.findLayers() if isinstance(node.layer(), QgsVectorLayer)]
+
+
+def remove_group(project: QgsProject, group) -> int:
+    """Remove ``group`` and its layers (edit buffers dropped); return its index in the tree."""
+    root = project.layerTreeRoot()
+    index = root.children().index(group) if group in root.children() else 0
+    for layer in group_layers(group):
+        if layer.isEditable():
+            layer.rollBack()
+        project.removeMapLayer(layer.id())
+    root.removeChildNode(group)
+    return index
+
+
+@dataclass
+class Edits:
+    """What the user changed in a result group's attribute tables, against the project's tables."""
+
+    point_types: dict[str, str] = field(default_factory=dict)  # point -> new type
+    switched_off: dict[tuple[str, str], int] = field(default_factory=dict)  # (photo, point) -> 0
+    uncommitted: list[str] = field(default_factory=list)  # layers with unsaved edits
+
+    @property
+    def any(self) -> bool:
+        return bool(self.point_types or self.switched_off or self.uncommitted)
+
+
+def _value(feature, name):
+    value = feature[name]
+    return None if value is None or (hasattr(value, "isNull") and value.isNull()) else value
+
+
+def read_edits(group, control_types: dict[str, str]) -> Edits:
+    """The types and ``use`` flags in the group's layers that differ from the project's tables
+    (``control_types``: point → type of the control table, UNUSED included). A tie point set to
+    UNUSED or TIE is no change; a control point set to TIE becomes UNUSED."""
+    edits = Edits()
+    for layer in group_layers(group):
+        if layer.isEditable() and layer.isModified():
+            edits.uncommitted.append(layer.name())
+        table = layer.customProperty(TABLE_PROPERTY)
+        names = layer.fields().names()
+        if table == "points" and "type" in names:
+            for feat in layer.getFeatures():
+                point, typ = str(_value(feat, "point")), str(_value(feat, "type") or "").strip().upper()
+                given = control_types.get(point)
+                want = "UNUSED" if typ == "TIE" and given is not None else typ
+                if given is None and typ in ("TIE", "UNUSED"):
+                    continue
+                if want != (given or "TIE"):
+                    edits.point_types[point] = want
+        elif table in ("image_residuals", "residual_vectors") and USE_FIELD in names:
+            for feat in layer.getFeatures():
+                if table == "residual_vectors" and _value(feat, "kind") != "image":
+                    continue
+                use = _value(feat, USE_FIELD)
+                if use is not None and str(use).strip() in ("0", "0.0", "False", "false"):
+                    edits.switched_off[(str(_value(feat, "photo")), str(_value(feat, "point")))] = 0
+    return edits
+
+
+# --- LOCAL results --------------------------------------------------------------------------
+def other_layers(project: QgsProject, crs: QgsCoordinateReferenceSystem, exclude: Sequence[QgsVectorLayer] = ()):
+    """Layers of ``project`` (other than ``exclude``) in a CRS other than ``crs``."""
+    ids = {layer.id() for layer in exclude}
+    return [layer for layer in project.mapLayers().values() if layer.id() not in ids and layer.crs().isValid()
+            and layer.crs() != crs]
+
+
+def place_local(project: QgsProject, group, layers: Sequence[QgsVectorLayer], crs: QgsCoordinateReferenceSystem,
+                only_results: bool) -> str | None:
+    """Make a LOCAL (engineering CRS) result drawable without "No transform available" errors.
+
+    The project's own layers cannot be drawn with an engineering CRS nor the reverse: when the
+    project holds nothing but aerotri result groups (``only_results``) the project CRS becomes
+    the result's and the other result groups are hidden; otherwise the new group is added hidden
+    and the returned message says what to do. None when nothing needed doing.
+    """
+    others = other_layers(project, crs, layers)
+    if not others:
+        if project.crs() != crs:
+            project.setCrs(crs)
+        return None
+    if only_results:
+        project.setCrs(crs)
+        for layer in others:
+            node = project.layerTreeRoot().findLayer(layer.id())
+            if node is not None:
+                node.setItemVisibilityChecked(False)
+        return tr("the results are in the engineering CRS \"aerotri LOCAL\" (not georeferenced): the project CRS "
+                  "is now \"aerotri LOCAL\" and the georeferenced result groups are hidden (tick them again after "
+                  "setting a georeferenced project CRS)")
+    group.setItemVisibilityChecked(False)
+    return tr("the results are in the engineering CRS \"aerotri LOCAL\" (not georeferenced) and cannot be drawn "
+              "with this project's georeferenced layers, so the group {group!r} was added hidden. To see them, "
+              "open a new QGIS project and run again (its CRS becomes \"aerotri LOCAL\"), or set this project's "
+              "CRS to \"aerotri LOCAL\" (Project ▸ Properties ▸ CRS) and hide the georeferenced layers"
+              ).format(group=group.name())
+
+
+# --- the summary of a solution ------------------------------------------------------------------
+def _num(value) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return math.nan
+    return value
+
+
+def summary(solution) -> dict:
+    """σ0, redundancy, check-point RMSE (m), flagged count and counts from report.json's content."""
+    report = solution.report if isinstance(solution.report, dict) else {}
+    checks = report.get("check_points") if isinstance(report.get("check_points"), dict) else {}
+    bundle = report.get("bundle") if isinstance(report.get("bundle"), dict) else {}
+    flagged = [b for b in bundle.get("blunders", []) if isinstance(b, dict)]
+    return {
+        "name": solution.name, "method": solution.method,
+        "sigma0": _num(report.get("sigma0")), "redundancy": report.get("redundancy"),
+        "check_n": checks.get("n", 0) or 0,
+        "check_rmse_m": tuple(_num(checks.get(f"rmse_{a}")) for a in "ENH"),
+        "flagged": len(flagged),
+        "flagged_image": sum(1 for b in flagged if b.get("kind") == "image"),
+        "flagged_control": sum(1 for b in flagged if b.get("kind") == "control"),
+        "points": len(solution.points), "photos": len(solution.photos),
+        "observations": len(solution.image_residuals),
+    }
+
+
+def summary_html(values: dict) -> str:
+    """The dialog's summary panel."""
+    def fmt(v, digits="3g"):
+        return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, digits)
+
+    rmse = values["check_rmse_m"]
+    rows = [
+        (tr("σ0 (a posteriori)"), fmt(values["sigma0"])),
+        (tr("redundancy"), fmt(values["redundancy"], "")),
+        (tr("check points"), str(values["check_n"])),
+        (tr("check RMSE E, N, H (m)"), ", ".join(fmt(v, ".3f") for v in rmse)),
+        (tr("flagged by the w-test"), tr("{n} ({image} image observations, {control} control points)").format(
+            n=values["flagged"], image=values["flagged_image"], control=values["flagged_control"])),
+        (tr("points, photos, observations"), f"{values['points']}, {values['photos']}, {values['observations']}"),
+    ]
+    flagged_style = " style='color:#d50000;font-weight:600'" if values["flagged"] else ""
+    body = "".join(
+        f"<tr><td>{k}</td><td{flagged_style if k == tr('flagged by the w-test') else ''}>{v}</td></tr>"
+        for k, v in rows)
+    return (f"<b>{values['name']}</b> ({values['method']})<table cellspacing='0' cellpadding='2'>{body}</table>")
