@@ -53,11 +53,15 @@ def open_report(path: str | None) -> bool:
 def wrap_in_full(widget, bar) -> None:
     """A message bar item's text wrapped and tall enough to show all of it (QGIS 3.22 shows a
     long message in a one-line box, cut off)."""
+    width = max(300, (bar.window().width() if bar.window() is not None else bar.width()) - 200)
     for browser in widget.findChildren(QTextBrowser):
         browser.setLineWrapMode(QTextBrowser.WidgetWidth)
-        doc = browser.document()
-        doc.setTextWidth(max(200, bar.width() - 160))
-        browser.setMinimumHeight(min(400, int(doc.size().height()) + 10))
+        doc = browser.document().clone(browser)
+        doc.setTextWidth(width)
+        height = min(400, int(doc.size().height()) + 10)
+        browser.setMinimumHeight(height)
+        browser.setMaximumHeight(max(height, browser.maximumHeight() if browser.maximumHeight() < 16777215
+                                     else height))
 
 
 def push_message(bar, text: str, level: int, duration: int = 0, report: str | None = None) -> None:
@@ -68,8 +72,8 @@ def push_message(bar, text: str, level: int, duration: int = 0, report: str | No
             button = QPushButton(tr("Open report"), widget)
             button.clicked.connect(lambda: open_report(report))
             widget.layout().addWidget(button)
-        wrap_in_full(widget, bar)
         bar.pushWidget(widget, level, duration)
+        wrap_in_full(widget, bar)  # after pushWidget, which sets the item's own (one-line) height
     else:
         bar.pushMessage(TITLE, text, level, duration)
 
@@ -223,9 +227,14 @@ class RunController(QObject):
         commit_staged(task.staged_gpkg, task.gpkg_path)
         task.staged_gpkg = None
         layers = load_gpkg_layers(task.gpkg_path, task.gpkg_names, task.layers.all())
-        crs = solution_crs(solution.crs, solution.crs_wkt)
+        # the CRS as the GeoPackage gives it back (for LOCAL not equal to the WKT it was written from,
+        # and two unequal engineering CRSs have no transform between them)
+        crs = next((layer.crs() for layer in layers if layer.isSpatial() and layer.crs().isValid()),
+                   solution_crs(solution.crs, solution.crs_wkt))
         only_results = all(isinstance(node, QgsLayerTreeGroup) and node.customProperty(PROJECT_PROPERTY)
                            for node in project.layerTreeRoot().children())
+        if not project.mapLayers() and crs.isValid():
+            project.setCrs(crs)  # an empty project takes the result's CRS (as QGIS does for a first layer)
         group = project.layerTreeRoot().insertGroup(index, solution.name)
         group.setCustomProperty(PROJECT_PROPERTY, str(task.project_path))
         group.setCustomProperty(GPKG_PROPERTY, str(task.gpkg_path))

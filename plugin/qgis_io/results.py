@@ -152,6 +152,15 @@ def other_layers(project: QgsProject, crs: QgsCoordinateReferenceSystem, exclude
             and layer.crs() != crs]
 
 
+def set_project_crs(project: QgsProject, crs: QgsCoordinateReferenceSystem) -> None:
+    """The project CRS; an engineering (LOCAL) CRS also gets planimetric measurements (ellipsoid
+    NONE), else QGIS tries to transform it to the ellipsoid's geographic CRS for scales and
+    distances and logs "Cannot create transform" errors."""
+    project.setCrs(crs)
+    if crs.toWkt().upper().startswith(("ENGCRS", "ENGINEERING", "LOCAL_CS")):
+        project.setEllipsoid("NONE")
+
+
 def place_local(project: QgsProject, group, layers: Sequence[QgsVectorLayer], crs: QgsCoordinateReferenceSystem,
                 only_results: bool) -> str | None:
     """Make a LOCAL (engineering CRS) result drawable without "No transform available" errors.
@@ -164,10 +173,10 @@ def place_local(project: QgsProject, group, layers: Sequence[QgsVectorLayer], cr
     others = other_layers(project, crs, layers)
     if not others:
         if project.crs() != crs:
-            project.setCrs(crs)
+            set_project_crs(project, crs)
         return None
     if only_results:
-        project.setCrs(crs)
+        set_project_crs(project, crs)
         for layer in others:
             node = project.layerTreeRoot().findLayer(layer.id())
             if node is not None:
