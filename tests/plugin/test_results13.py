@@ -311,9 +311,9 @@ def test_local_project_after_a_projected_one_has_no_transform_errors(plugin, ifa
     # the check can fail: the projected group made visible again meets the transform error
     other = next(g for g in project.layerTreeRoot().children()
                  if isinstance(g, QgsLayerTreeGroup) and g.name() == project_name(sample_copy))
-    other.setItemVisibilityChecked(True)
+    other.setItemVisibilityCheckedRecursive(True)
     assert _render_errors(project)
-    other.setItemVisibilityChecked(False)
+    other.setItemVisibilityCheckedRecursive(False)
 
 
 def test_local_result_in_a_project_with_other_layers_is_added_hidden(plugin, iface, qtbot, sample_copy, tmp_path):
