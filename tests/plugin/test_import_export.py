@@ -368,6 +368,10 @@ def test_save_layers_to_geopackage(plugin, iface, qtbot, sample_project, tmp_pat
     assert click_run(dialog, qtbot) is True, dialog.controller.last_error
     assert dialog.gpkg_button.isEnabled()
     group = group_layers(project_name(sample_project))
+    originals = {name: (layer.featureCount(), layer.isSpatial(),
+                        layer_rows(layer, {"points": "point", "photos": "photo"}[table])
+                        if table in ("points", "photos") else None)
+                 for name, layer in group.items() for table in [GPKG_LAYERS[name]]}
 
     gpkg = tmp_path / "saved" / "result.gpkg"
     asked = []
@@ -382,18 +386,26 @@ def test_save_layers_to_geopackage(plugin, iface, qtbot, sample_project, tmp_pat
     assert gpkg.is_file()
     assert sorted(p.name for p in gpkg.parent.iterdir()) == ["result.gpkg"]  # no staging left
 
-    assert sorted(gpkg_sublayers(gpkg)) == sorted([*GPKG_LAYERS.values(), "layer_styles"])
+    assert sorted(gpkg_sublayers(gpkg)) == sorted(GPKG_LAYERS.values())  # QGIS lists no layer_styles
+    import sqlite3
+
+    with sqlite3.connect(gpkg) as con:  # the styles are each layer's default in layer_styles
+        styled = {row[0] for row in con.execute("SELECT f_table_name FROM layer_styles WHERE useAsDefault")}
+    assert styled == {"points", "photos", "residual_vectors", "footprints"}
+    swapped = group_layers(project_name(sample_project))  # the group now reads the saved file
+    assert list(swapped) == list(group)
+    assert all(layer.source().startswith(str(gpkg)) for layer in swapped.values())
     for name, table in GPKG_LAYERS.items():
-        original = group[name]
+        count, spatial, want = originals[name]
         saved = QgsVectorLayer(f"{gpkg}|layername={table}", table, "ogr")
         assert saved.isValid(), table
-        assert saved.featureCount() == original.featureCount() > 0, table
-        assert saved.isSpatial() == original.isSpatial()
+        assert saved.featureCount() == count > 0, table
+        assert saved.isSpatial() == spatial
         key = {"points": "point", "photos": "photo"}.get(table)
         if key is None:
             continue
         assert saved.crs().authid() == "EPSG:32616"
-        got, want = layer_rows(saved, key), layer_rows(original, key)
+        got = layer_rows(saved, key)
         assert got.keys() == want.keys()
         for pid, row in want.items():
             assert got[pid]["_xyz"] == pytest.approx(row["_xyz"], abs=1e-9), (table, pid)
@@ -401,9 +413,9 @@ def test_save_layers_to_geopackage(plugin, iface, qtbot, sample_project, tmp_pat
                 if col != "_xyz" and isinstance(value, float):
                     assert got[pid][col] == pytest.approx(value, abs=1e-12, nan_ok=True), (table, pid, col)
 
-    # a second save replaces the file; the layers stay five
+    # a second save replaces the file (the group's layers read it meanwhile); the layers stay six
     assert dialog.save_layers_to_gpkg(str(gpkg)) is True
-    assert len(gpkg_sublayers(gpkg)) == 5
+    assert len(gpkg_sublayers(gpkg)) == 6
 
 
 def test_save_to_geopackage_failure_goes_to_the_message_bar(plugin, iface, qtbot, sample_project, tmp_path):
