@@ -18,7 +18,7 @@ from ..errors import InputError
 from .model import (IO_MODELS, Camera, CameraKind, Control, ControlType, FiducialMarks, ImagePoints, Options,
                     PhotoInfo, Project, Strip, Weights, group_rows)
 from .schema import check_keys
-from .tables import Table, check_id, read_table
+from .tables import Table, _Numbers, check_id, read_table
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -311,12 +311,16 @@ def _read_photos(base: Path, meas: _Section, cameras: dict[str, Camera]) -> Phot
 
 def _read_image_points(path: Path) -> ImagePoints:
     """The image points by column (no Python object per row); the error is the one the first
-    offending row gives, checked in the order photo, point, x, y, sigma, duplicate."""
+    offending row gives, checked in the order photo, point, x, y, sigma, duplicate. Rows whose
+    optional ``use`` cell is 0 are switched off: kept in the file, not read."""
     t = read_table(path, ["photo", "point", "x", "y"], "image points", numeric=("x", "y", "sigma"),
-                   keep=("photo", "point", "x", "y", "sigma"))
+                   keep=("photo", "point", "x", "y", "sigma", "use"))
+    if "use" in t.columns:
+        t = _used_rows(t)
     n = len(t)
     if n == 0:
-        raise InputError(f"{path.name}: no image points")
+        raise InputError(f"{path.name}: no image points" + (" in use (every row has use = 0)"
+                                                           if "use" in t.columns else ""))
     has_sigma = "sigma" in t.columns
     photo, point = t.column_text("photo"), t.column_text("point")
     sigma = t.number_columns["sigma"].values if has_sigma else np.full(n, np.nan)
@@ -404,7 +408,27 @@ def _read_fiducials(path: Path) -> FiducialMarks:
     return FiducialMarks(np.array(photo, dtype=str), np.array(mark, dtype=str), xy, [t.where(i) for i in range(n)])
 
 
+def _used_rows(t: Table) -> Table:
+    """The rows of ``t`` whose ``use`` cell is 1 or empty; 0 drops the row; anything else is an error."""
+    flags = np.char.strip(np.asarray(t.column_text("use"), dtype=str))
+    bad = np.flatnonzero(~np.isin(flags, ["", "0", "1"]))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(f"{t.where(i)}: column 'use' must be 1 (in use), 0 (switched off) or empty, "
+                         f"got {str(flags[i])!r}")
+    keep = np.flatnonzero(flags != "0")
+    if len(keep) == len(t):
+        return t
+    new_row = {int(old): new for new, old in enumerate(keep.tolist())}
+    numbers = {c: _Numbers(num.values[keep], num.status[keep],
+                           {new_row[r]: txt for r, txt in num.bad_text.items() if r in new_row})
+               for c, num in t.number_columns.items()}
+    return Table(path=t.path, columns=t.columns, lines=t.lines[keep],
+                 text_columns={c: v[keep] for c, v in t.text_columns.items()}, number_columns=numbers)
+
+
 CONTROL_COLUMNS = ["point", "E", "N", "H", "type"]
+UNUSED = "UNUSED"  # control.csv type of a point kept in the table but not used (it becomes a tie point)
 
 
 def _read_control(path: Path, weights: Weights) -> Control:
@@ -458,7 +482,7 @@ def replace_control(project: Project, rows: list[dict], source: str, numbers: li
 def control_from_table(t: Table, weights: Weights) -> Control:
     """The control of a table with the control columns, checked row by row."""
     n = len(t.rows)
-    ids, types = [], []
+    ids, types, wheres = [], [], []
     enh = np.full((n, 3), np.nan)
     sigma = np.full((n, 3), np.nan)
     seen: dict[str, int] = {}
@@ -469,6 +493,8 @@ def control_from_table(t: Table, weights: Weights) -> Control:
             raise InputError(f"{t.where(i)}: control point {pid!r} appears twice (also line {t.lines[seen[pid]]})")
         seen[pid] = i
         typ = t.rows[i]["type"].upper()
+        if typ == UNUSED:
+            continue
         fixed = typ == "FIXED"  # an XYZ point held fixed: sigma 0
         if fixed:
             typ = ControlType.XYZ.value
@@ -500,8 +526,10 @@ def control_from_table(t: Table, weights: Weights) -> Control:
         sigma[i, 2] = weights.control_h_m if np.isnan(sigma[i, 2]) else sigma[i, 2]
         ids.append(pid)
         types.append(typ)
-    return Control(point=np.array(ids, dtype=str), enh=enh, type=np.array(types, dtype=str), sigma=sigma,
-                   where=[t.where(i) for i in range(n)])
+        wheres.append(i)
+    kept = np.array(wheres, dtype=int)
+    return Control(point=np.array(ids, dtype=str), enh=enh[kept].reshape(-1, 3), type=np.array(types, dtype=str),
+                   sigma=sigma[kept].reshape(-1, 3), where=[t.where(i) for i in wheres])
 
 
 def _check(project: Project) -> None:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..solution import Solution
+from . import colours
 
 MAX_LABELS = 60  # labels of stations / control points drawn per figure
 MAX_DOTS = 20000  # tie points drawn on a map
@@ -32,10 +33,9 @@ GRID_CELLS = 16  # cells across the format of the grid of mean residual vectors
 MAX_BARS = 40  # control residuals as bars up to this many points, as lines (one collection) beyond
 DPI = 100
 
-_CONTROL_STYLE = {"XYZ": dict(marker="^", facecolor="#1565c0", edgecolor="#0d3c78"),
-                  "XY": dict(marker="^", facecolor="white", edgecolor="#1565c0"),
-                  "Z": dict(marker="^", facecolor="#b0b7c3", edgecolor="#4a5160"),
-                  "CHECK": dict(marker="s", facecolor="#ef6c00", edgecolor="#8a3b00")}
+_CONTROL_STYLE = {t: dict(marker=colours.MPL_MARKERS[colours.POINT_STYLES[t].marker],
+                         facecolor=colours.POINT_STYLES[t].fill, edgecolor=colours.POINT_STYLES[t].edge)
+                  for t in ("XYZ", "XY", "Z", "CHECK")}  # the one scheme of report and layer styles
 
 
 # --------------------------------------------------------------------------- the data, once
@@ -261,7 +261,7 @@ def _plot_points(ax, d: PlotData, label_ids: bool = True, tie_size: float = 7, s
         k = _every(len(tie), MAX_DOTS)
         shown = tie[::k]
         drawn = f"; {len(shown)} drawn" if k > 1 else ""
-        ax.scatter(d.pt_en[shown, 0], d.pt_en[shown, 1], s=tie_size, color="0.55", linewidths=0, zorder=3,
+        ax.scatter(d.pt_en[shown, 0], d.pt_en[shown, 1], s=tie_size, color=colours.POINT_STYLES["TIE"].fill, linewidths=0, zorder=3,
                    label=f"tie points ({len(tie)}{drawn})", rasterized=len(shown) > 2000)
     for typ, style in _CONTROL_STYLE.items():
         idx = np.flatnonzero(d.pt_type == typ)
@@ -290,7 +290,8 @@ def plot_map(d: PlotData):
     if ok.any():
         extent = _extent(d.pt_en, d.ph_en)
         exag, bar = _scale(extent, np.hypot(res[ok, 0], res[ok, 1]), 0.08)
-        colors = np.where(d.pt_type[known][ok] == "CHECK", "#ef6c00", "#c62828").tolist()
+        colors = np.where(d.pt_type[known][ok] == "CHECK", colours.POINT_STYLES["CHECK"].edge,
+                          colours.POINT_STYLES["XYZ"].edge).tolist()
         ax.quiver(xy[ok, 0], xy[ok, 1], res[ok, 0], res[ok, 1], angles="xy", scale_units="xy", scale=1 / exag,
                   color=colors, width=0.003, zorder=6)
         _size_bar(ax, bar * exag, f"vectors ×{_num_label(exag)}: bar = {_num_label(bar)} m")
@@ -374,7 +375,8 @@ def _image_panel(ax, name: str, xy: np.ndarray, v_um: np.ndarray, flag: np.ndarr
                  exag: float) -> None:
     v = v_um / 1000.0
     ok = np.isfinite(xy).all(axis=1) & np.isfinite(v).all(axis=1)
-    colors = np.where(flag == "rejected", "#ef6c00", np.where(flag != "", "#d50000", "#1f4e9c"))
+    colors = np.where(flag == "rejected", colours.REJECTED, np.where(flag != "", colours.FLAGGED,
+                                                                     colours.RESIDUAL_OK))
     ax.scatter(xy[ok, 0], xy[ok, 1], s=3, color="0.45", linewidths=0)
     ax.quiver(xy[ok, 0], xy[ok, 1], v[ok, 0], v[ok, 1], angles="xy", scale_units="xy", scale=1 / exag,
               color=colors[ok].tolist(), width=0.006, headwidth=3.5, headlength=4)
@@ -405,7 +407,7 @@ def _grid_panel(ax, d: PlotData, lim: np.ndarray) -> None:
     exag, bar = _scale(2 * float(max(lim)), np.hypot(mv[has, 0], mv[has, 1]), 0.7 / GRID_CELLS, q=98)
     ax.scatter(mxy[has, 0], mxy[has, 1], s=4, color="0.45", linewidths=0)
     ax.quiver(mxy[has, 0], mxy[has, 1], mv[has, 0], mv[has, 1], angles="xy", scale_units="xy", scale=1 / exag,
-              color="#1f4e9c", width=0.006, headwidth=3.5, headlength=4)
+              color=colours.RESIDUAL_OK, width=0.006, headwidth=3.5, headlength=4)
     _size_bar(ax, bar * exag, f"{_num_label(bar * 1000)} µm (×{_num_label(exag)})")
     _panel_axes(ax, f"all {len(d.groups)} photos: mean per cell", lim)
 
