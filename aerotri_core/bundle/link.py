@@ -18,7 +18,8 @@ from . import initial
 from ..geometry import rotation
 from ..imaging.forward import BlockImageModel, image_model
 from ..imaging.refine import measurement_unit_mm
-from .problem import BundleOptions, BundleProblem, BundleStart
+from .calibration import camera_report
+from .problem import BundleOptions, BundleProblem, BundleStart, CameraUnknowns
 from .robust import adjust_robust
 from .solver import adjust
 from ..errors import SolutionError
@@ -59,7 +60,33 @@ def problem_from(project, refined, control, frame) -> BundleProblem:
     )
     _add_gnss_imu(prob, project, frame)
     _add_image_model(prob, project, refined, rows)
+    _add_calibration(prob, project)
     return prob, rows
+
+
+def camera_names(project, prob: BundleProblem) -> list[str]:
+    """The project's name (its key in ``project.cameras``) of each camera of the image model."""
+    by_id = {id(c): name for name, c in project.cameras.items()}
+    return [by_id.get(id(c), c.name) for c in prob.image_model.cameras]
+
+
+def _add_calibration(prob: BundleProblem, project) -> None:
+    """[adjustment] calibrate: the camera parameters the bundle estimates, with their priors."""
+    wanted = project.options.calibrate
+    if not wanted:
+        return
+    names = camera_names(project, prob)
+    cam, params, sigmas, labels = [], [], [], []
+    for ci, name in enumerate(names):
+        if name not in wanted:
+            continue
+        camera = prob.image_model.cameras[ci]
+        cam.append(ci)
+        params.append(tuple(wanted[name]))
+        sigmas.append(np.array([camera.calibration_sigma.get(n, np.inf) for n in wanted[name]]))
+        labels.append(name)
+    if cam:
+        prob.calibration = CameraUnknowns(cam, params, sigmas, labels)
 
 
 def _add_image_model(prob: BundleProblem, project, refined, rows: np.ndarray) -> None:
@@ -188,6 +215,7 @@ def run_bundle(project, refined, control, ground, frame, prog):
             "variance_components": res.variance_components,
             "rejections": res.rejections,
             "correlations": [w for w in res.warnings if _is_correlation(w)],
+            "cameras": camera_report(project, prob, res, camera_names(project, prob)),
             "blunders": [
                 {"kind": "image", "photo": row["photo"], "point": row["point"],
                  "w": max(abs(row["w_x"]), abs(row["w_y"]))}

@@ -23,6 +23,27 @@ MAX_LISTED = 50  # warnings that list points one by one stop after this many
 
 
 @dataclass
+class CameraUnknowns:
+    """Camera parameters estimated by the bundle (self-calibration).
+
+    ``camera[c]`` is the index of a camera of ``BundleProblem.image_model.cameras``;
+    ``names[c]`` its parameters to estimate (of ``imaging.forward.CAMERA_PARAMS``), started at
+    the camera's values; ``prior_sigma[c]`` their a-priori standard deviations (same order, inf:
+    no prior), which make the nominal values weighted observations of them; ``labels[c]`` the
+    camera's name for messages and outputs.
+    """
+
+    camera: list[int]
+    names: list[tuple[str, ...]]
+    prior_sigma: list[np.ndarray]
+    labels: list[str]
+
+    @property
+    def size(self) -> int:
+        return sum(len(n) for n in self.names)
+
+
+@dataclass
 class BundleProblem:
     """The observations of a block, all in the local frame (metres, radians, mm).
 
@@ -61,6 +82,9 @@ class BundleProblem:
     image_model: object | None = None
     obs_measured: np.ndarray | None = None
     obs_sigma_measured: np.ndarray | None = None
+    calibration: CameraUnknowns | None = None
+    datum: str = "control"  # "inner": a free network (minimum-trace inner constraints)
+    scale_distance: tuple[int, int, float] | None = None  # inner datum: points i, j at this distance (m)
 
     @property
     def n_photos(self) -> int:
@@ -132,13 +156,35 @@ class BundleProblem:
             bad = np.flatnonzero((np.isfinite(val) & ~(s > 0)).any(axis=1))
             if bad.size:
                 raise InputError(f"photo {self.photo_ids[p_idx[bad[0]]]}: {label} sigma must be positive")
+        calib = self.calibration
+        if calib is not None and calib.size:
+            if self.image_model is None:
+                raise InputError("bundle: self-calibration needs an image_model (the measurements observed)")
+            from ..imaging.forward import CAMERA_PARAMS
+            for c, params, psig in zip(calib.camera, calib.names, calib.prior_sigma):
+                if not 0 <= c < len(self.image_model.cameras):
+                    raise InputError(f"bundle: calibration camera index {c} outside the image model's cameras")
+                bad = [n for n in params if n not in CAMERA_PARAMS]
+                if bad:
+                    raise InputError(f"bundle: unknown camera parameter {bad[0]!r}")
+                if len(np.asarray(psig)) != len(params) or np.any(~(np.asarray(psig, float) > 0)):
+                    raise InputError("bundle: calibration prior sigmas must be positive, one per parameter")
+        elif calib is not None:
+            calib = None
+        if self.datum not in ("control", "inner"):
+            raise InputError(f"bundle: datum must be 'control' or 'inner', got {self.datum!r}")
+        if self.scale_distance is not None:
+            i, j, dist = self.scale_distance
+            if not (0 <= int(i) < n_n and 0 <= int(j) < n_n and int(i) != int(j)) or not dist > 0:
+                raise InputError("bundle: scale_distance needs two different points and a positive distance")
         return BundleProblem(
             photo_ids=[str(p) for p in self.photo_ids], point_ids=[str(p) for p in self.point_ids],
             focal_mm=focal, obs_photo=ph, obs_point=pt, obs_xy_mm=xy, obs_sigma_mm=sig, obs_group=grp,
             group_names=names, ctrl_point=cp, ctrl_xyz_m=cxyz, ctrl_sigma_m=csig,
             gnss_photo=gph, gnss_xyz_m=gxyz, gnss_sigma_m=gsig,
             imu_photo=iph, imu_angles_rad=iang, imu_sigma_rad=isig,
-            image_model=self.image_model, obs_measured=meas, obs_sigma_measured=msig)
+            image_model=self.image_model, obs_measured=meas, obs_sigma_measured=msig,
+            calibration=calib, datum=self.datum, scale_distance=self.scale_distance)
 
 
 @dataclass
@@ -222,6 +268,27 @@ class BundleResult:
     n_unknowns: int = 0
     residual_measured: np.ndarray | None = None
     ctrl_fixed: np.ndarray | None = None  # (K, 3) control coordinates held fixed (sigma 0)
+    cameras: list = field(default_factory=list)  # CameraEstimate per calibrated camera
+    datum: str = "control"
+
+
+@dataclass
+class CameraEstimate:
+    """A camera estimated by a self-calibrating bundle: its parameters, their a-posteriori
+    covariance (scaled by sigma0) and their covariance with every photo's exterior orientation."""
+
+    label: str
+    camera: object  # project.Camera with the estimated values
+    names: tuple[str, ...]
+    values: np.ndarray
+    start: np.ndarray
+    cov: np.ndarray  # (n, n)
+    photo_cov: np.ndarray  # (P, 6, n): cov(photo parameters, camera parameters)
+    photos: np.ndarray  # indices of the photos taken with this camera
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.cov))
 
 
 # --------------------------------------------------------------------------------------

@@ -93,8 +93,9 @@ def point_tests(model, tests: dict, j: int) -> PointTests:
     obs = model.ia[model.pt[model.ia] == j]
     pos = np.searchsorted(every, obs)
     jc, jp = tests["jc"][pos], tests["jp"][pos]  # (a,2,6), (a,2,3) whitened
-    qcp = tests["q_cp"][pos]  # (a,6,3): Q_cp(photo of a, point j)
-    qpp = tests["q_point"][j]  # (3,3)
+    # without the camera parameters' part, added below (self-calibration: Q = Q₀ + M Mᵀ)
+    qcp = tests.get("q_cp0", tests["q_cp"])[pos]  # (a,6,3): Q_cp(photo of a, point j)
+    qpp = tests.get("q_point0", tests["q_point"])[j]  # (3,3)
     ph = model.ph[obs]
     a = len(obs)
     ii, kk = np.meshgrid(np.arange(a), np.arange(a), indexing="ij")
@@ -113,6 +114,12 @@ def point_tests(model, tests: dict, j: int) -> PointTests:
     ic = (np.einsum("aij,ajk->aik", jc, qcp) + np.einsum("aij,jk->aik", jp, qpp))  # (a,2,3)
     ic = ic[:, :, comps].reshape(2 * a, n_c) / sig[None, :]
     cc = qpp[np.ix_(comps, comps)] / np.outer(sig, sig)
+    if "jm" in tests:  # the camera parameters' low-rank part (J M)(J M)ᵀ
+        jm = tests["jm"][pos].reshape(2 * a, -1)
+        mc = tests["m_point"][j][comps] / sig[:, None]
+        cross = cross + jm @ jm.T
+        ic = ic + jm @ mc.T
+        cc = cc + mc @ mc.T
     q = np.block([[cross, ic], [ic.T, cc]])  # J Q Jᵀ of the point's observations
     qvv = np.eye(2 * a + n_c) - q
     labels += [("control", int(r), int(c)) for r, c in zip(rows, comps)]

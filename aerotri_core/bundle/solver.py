@@ -44,10 +44,10 @@ from scipy.sparse.linalg import splu
 from ..errors import Cancelled, InputError, SolutionError
 from ..geometry import rotation
 from ..geometry.collinearity import collinearity
-from . import snooping
+from . import calibration, snooping
 from . import statistics as stats
 from .problem import (_EYE3, MAX_LISTED, PHOTO_PARAMS, POINT_PARAMS, BundleOptions, BundleProblem, BundleResult,
-                      BundleStart, _float_array)
+                      BundleStart, CameraEstimate, _float_array)
 
 try:  # optional, faster; SuperLU is used when it is missing or fails
     from sksparse.cholmod import cholesky as _cholmod_cholesky  # type: ignore
@@ -71,11 +71,14 @@ class _State:
     c: np.ndarray  # (P,3)
     ang: np.ndarray  # (P,3)
     x: np.ndarray  # (N,3)
+    k: np.ndarray = field(default_factory=lambda: np.zeros(0))  # camera parameters (self-calibration)
 
-    def plus(self, d_photo: np.ndarray, d_point: np.ndarray, point_on: np.ndarray) -> _State:
+    def plus(self, d_photo: np.ndarray, d_point: np.ndarray, point_on: np.ndarray,
+             d_cam: np.ndarray | None = None) -> _State:
         x = self.x.copy()
         x[point_on] += d_point[point_on]
-        return _State(self.c + d_photo[:, :3], self.ang + d_photo[:, 3:], x)
+        k = self.k + d_cam if d_cam is not None and len(d_cam) else self.k
+        return _State(self.c + d_photo[:, :3], self.ang + d_photo[:, 3:], x, k)
 
 
 @dataclass
@@ -86,6 +89,11 @@ class _Linear:
     bp: np.ndarray  # (N,3)
     wb: np.ndarray  # (m,6,3) per active observation
     w: sp.csr_matrix  # (6P, 3N)
+    # self-calibration (n_k camera parameters): photo-camera, camera-camera, camera-point blocks
+    hk: np.ndarray | None = None  # (P,6,n_k)
+    kk: np.ndarray | None = None  # (n_k,n_k)
+    bk: np.ndarray | None = None  # (n_k,)
+    wk: np.ndarray | None = None  # (N,n_k,3)
 
 
 @dataclass
@@ -93,6 +101,9 @@ class _Reduced:
     s: sp.csr_matrix  # reduced camera matrix, unscaled
     rhs: np.ndarray
     vinv: np.ndarray
+    s_pk: np.ndarray | None = None  # (6P, n_k) photo-camera block of the reduced system
+    s_kk: np.ndarray | None = None  # (n_k, n_k)
+    rhs_k: np.ndarray | None = None
 
 
 BAND_FLOPS = 2e10  # above this n·b², the banded factorisation gives way to a sparse one
@@ -153,6 +164,9 @@ class _Model:
         self.n_p, self.n_n = prob.n_photos, prob.n_points
         self.ph, self.pt = prob.obs_photo, prob.obs_point
         self.chain = prob.image_model
+        self.calib = calibration.Layout(prob) if prob.calibration is not None else None
+        self.n_k = self.calib.n if self.calib is not None else 0
+        self.r_max_mm = float(np.max(np.hypot(*prob.obs_xy_mm.T), initial=1.0))
         if self.chain is not None:  # the measurements as measured, through the image model
             self.obs, self.sig = prob.obs_measured, prob.obs_sigma_measured
         else:
@@ -226,6 +240,9 @@ class _Model:
         self.w_cols = np.broadcast_to(cols, (len(ph), 6, 3)).ravel()
         self.n_obs = (2 * len(self.ia) + int(self.ka.sum()) + int(self.ga.sum()) + int(self.imua.sum()))
         self.n_unknowns = 6 * self.n_p + 3 * int(self.point_on.sum()) - int(self.fixed[self.point_on].sum())
+        if self.calib is not None:
+            self.n_obs += int(self.calib.has_prior.sum())
+            self.n_unknowns += self.n_k
         self.fixed_on = self.fixed & self.point_on[:, None]
 
     def check_geometry(self) -> None:
@@ -279,12 +296,26 @@ class _Model:
 
     def predicted(self, s: _State, idx: np.ndarray):
         """Computed image observations ``idx`` (measured units with an image model) and depths."""
-        xy, depth, _, _ = collinearity(self.p.focal_mm, s.c, s.ang, s.x, self.ph[idx], self.pt[idx],
+        xy, depth, _, _ = collinearity(self.focal(s), s.c, s.ang, s.x, self.ph[idx], self.pt[idx],
                                        jacobian=False)
-        if self.chain is not None:
+        chain = self.chain_at(s)
+        if chain is not None:
             with np.errstate(invalid="ignore", over="ignore"):
-                xy, _ = self.chain.predict(xy, self.ph[idx], jacobian=False)
+                xy, _ = chain.predict(xy, self.ph[idx], jacobian=False)
         return xy, depth
+
+    def focal(self, s: _State) -> np.ndarray:
+        """Every photo's focal length (mm) in state ``s``."""
+        return self.calib.focal(s.k) if self.calib is not None else self.p.focal_mm
+
+    def chain_at(self, s: _State):
+        """The image model in state ``s`` (the estimated cameras when self-calibrating)."""
+        return self.calib.chain(s.k) if self.calib is not None else self.chain
+
+    def prior_residual(self, s: _State) -> np.ndarray:
+        """Whitened residuals (nominal − estimated) / sigma of the camera priors that are given."""
+        c = self.calib
+        return ((c.prior - s.k) / c.prior_sigma)[c.has_prior]
 
     def residuals(self, s: _State, idx: np.ndarray | None = None):
         """Whitened residuals (observed - computed) / sigma of image observations ``idx``."""
@@ -315,17 +346,30 @@ class _Model:
         if len(self.p.imu_photo):
             ri = self.imu_residual(s)[self.imua] / self.p.imu_sigma_rad[self.imua]
             total += float(np.sum(ri * ri))
+        if self.calib is not None:
+            rk = self.prior_residual(s)
+            total += float(np.sum(rk * rk))
         return 0.5 * total
 
     # ---- normal equations ----------------------------------------------------------
 
     def linearise(self, s: _State, idx: np.ndarray | None = None):
         """Whitened residuals and Jacobians of image observations ``idx`` (default active)."""
+        r, jc, jp, _, depth = self.linearise_all(s, idx)
+        return r, jc, jp, depth
+
+    def linearise_all(self, s: _State, idx: np.ndarray | None = None):
+        """``linearise`` with the camera Jacobian (M,2,n_k) too (None without self-calibration)."""
         idx = self.ia if idx is None else idx
-        xy, depth, jc, jp = collinearity(self.p.focal_mm, s.c, s.ang, s.x, self.ph[idx], self.pt[idx])
-        if self.chain is not None:  # through the image model: d measured / d ideal (2×2 each)
+        xy, depth, jc, jp = collinearity(self.focal(s), s.c, s.ang, s.x, self.ph[idx], self.pt[idx])
+        jk = None
+        if self.calib is not None:
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+                jk = self.calib.jacobian(s.k, xy, self.ph[idx])
+        chain = self.chain_at(s)
+        if chain is not None:  # through the image model: d measured / d ideal (2×2 each)
             with np.errstate(invalid="ignore", over="ignore"):
-                xy, jm = self.chain.predict(xy, self.ph[idx])
+                xy, jm = chain.predict(xy, self.ph[idx])
             jc = jm @ jc
             jp = jm @ jp
         if self.any_fixed:  # fixed control coordinates are not unknowns
@@ -334,12 +378,14 @@ class _Model:
         r = (self.obs[idx] - xy) / sig
         jc = jc / sig[:, :, None]
         jp = jp / sig[:, :, None]
-        return r, jc, jp, depth
+        if jk is not None:
+            jk = jk / sig[:, :, None]
+        return r, jc, jp, jk, depth
 
     def normals(self, s: _State) -> _Linear:
         p = self.p
         n_p, n_n = self.n_p, self.n_n
-        r, jc, jp, _ = self.linearise(s)
+        r, jc, jp, jk, _ = self.linearise_all(s)
         ph, pt = self.ph[self.ia], self.pt[self.ia]
         jct = np.swapaxes(jc, 1, 2)
         jpt = np.swapaxes(jp, 1, 2)
@@ -378,7 +424,19 @@ class _Model:
         v[off_pts] = _EYE3
         bp[off_pts] = 0.0
         w = sp.coo_matrix((wb.ravel(), (self.w_rows, self.w_cols)), shape=(6 * n_p, 3 * n_n)).tocsr()
-        return _Linear(u, bc, v, bp, wb, w)
+        lin = _Linear(u, bc, v, bp, wb, w)
+        if jk is not None:  # the camera block, coupled to every photo and point of its camera
+            jkt = np.swapaxes(jk, 1, 2)
+            lin.hk = stats.block_sum(ph, jct @ jk, n_p)
+            lin.kk = np.einsum("mai,maj->ij", jk, jk)
+            lin.bk = np.einsum("mai,ma->i", jk, r)
+            lin.wk = stats.block_sum(pt, jkt @ jp, n_n)
+            lin.wk[off_pts] = 0.0
+            c = self.calib
+            wp = np.where(c.has_prior, 1.0 / c.prior_sigma**2, 0.0)
+            lin.kk = lin.kk + np.diag(wp)
+            lin.bk = lin.bk + np.where(c.has_prior, (c.prior - s.k) * wp, 0.0)
+        return lin
 
     def reduce(self, lin: _Linear, lam: float = 0.0, iteration: int = 0) -> _Reduced:
         """Schur complement on the point blocks; ``lam`` Marquardt damping."""
@@ -398,7 +456,18 @@ class _Model:
         s = (ubd - y @ lin.w.T).tocsr()
         s = ((s + s.T) * 0.5).tocsr()
         rhs = lin.bc.ravel() - y @ lin.bp.ravel()
-        return _Reduced(s, rhs, vinv)
+        red = _Reduced(s, rhs, vinv)
+        if lin.kk is not None:  # S_pk = H − W V⁻¹ W_kᵀ, S_kk = K − W_k V⁻¹ W_kᵀ
+            kk = lin.kk.copy()
+            if lam > 0:
+                kk[np.diag_indices_from(kk)] *= 1 + lam
+            wkv = lin.wk @ vinv  # (N, n_k, 3)
+            red.s_pk = (lin.hk - stats.block_sum(self.ph[self.ia], yb @ np.swapaxes(lin.wk[pt], 1, 2), n_p)
+                        ).reshape(6 * n_p, -1)
+            red.s_kk = kk - np.einsum("nia,nja->ij", wkv, lin.wk)
+            red.s_kk = 0.5 * (red.s_kk + red.s_kk.T)
+            red.rhs_k = lin.bk - np.einsum("nia,na->i", wkv, lin.bp)
+        return red
 
     def invert_points(self, v: np.ndarray, iteration: int) -> np.ndarray:
         """Inverses of the 3×3 point blocks (adjugate / determinant of the scaled blocks)."""
@@ -448,7 +517,7 @@ def _rank(pts: np.ndarray) -> int:
 
 
 def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: float,
-                   check: bool, iteration: int) -> tuple[np.ndarray, np.ndarray]:
+                   check: bool, iteration: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     s = red.s
     diag = s.diagonal()
     if np.any(~(diag > 0)):
@@ -463,12 +532,42 @@ def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: 
         ratio, _ = fac.smallest_pivot()
         if ratio * condition_limit < 1.0:
             raise SolutionError(_singular_message(model, s, iteration))
-    dc = fac.solve(red.rhs)
+    dk = None
+    if red.s_kk is not None:  # bordered by the camera parameters: their step first
+        x, sc = _camera_schur(fac, red)
+        dk = _solve_camera(model, sc, red.rhs_k - red.s_pk.T @ fac.solve(red.rhs), iteration)
+        dc = fac.solve(red.rhs - red.s_pk @ dk)
+    else:
+        dc = fac.solve(red.rhs)
     if not np.all(np.isfinite(dc)):
         raise SolutionError(_singular_message(model, s, iteration))
     n_n = model.n_n
-    dx = np.einsum("nij,nj->ni", red.vinv, lin.bp - (lin.w.T @ dc).reshape(n_n, 3))
-    return dc.reshape(model.n_p, 6), dx
+    back = lin.bp - (lin.w.T @ dc).reshape(n_n, 3)
+    if dk is not None:
+        back = back - lin.wk.transpose(0, 2, 1) @ dk
+    dx = np.einsum("nij,nj->ni", red.vinv, back)
+    return dc.reshape(model.n_p, 6), dx, dk
+
+
+def _camera_schur(fac, red: _Reduced) -> tuple[np.ndarray, np.ndarray]:
+    """X = S_pp⁻¹ S_pk and the camera parameters' Schur complement S_kk − S_kpᵀ X."""
+    x = np.column_stack([fac.solve(red.s_pk[:, i]) for i in range(red.s_pk.shape[1])])
+    sc = red.s_kk - red.s_pk.T @ x
+    return x, 0.5 * (sc + sc.T)
+
+
+def _solve_camera(model: _Model, sc: np.ndarray, rhs: np.ndarray, iteration: int) -> np.ndarray:
+    """The camera step from its Schur complement; SolutionError naming undeterminable parameters."""
+    d = 1.0 / np.sqrt(np.maximum(np.diag(sc), 1e-300))
+    ss = sc * d[:, None] * d[None, :]
+    ev, vec = np.linalg.eigh(ss)
+    if not ev[0] > 1e-13 * max(ev[-1], 1e-300):
+        v = np.abs(vec[:, 0])
+        names = [model.calib.param_name(int(q)) for q in np.argsort(-v)[:3] if v[q] > 0.2 * v.max()]
+        raise SolutionError(f"geometry singular at iteration {iteration}: {', '.join(names)} cannot be "
+                            "determined together by this block; fix some of them (leave them out of "
+                            "[adjustment] calibrate) or give them a-priori sigmas ([camera.calibration_sigma])")
+    return d * (vec @ ((vec.T @ (d * rhs)) / ev))
 
 
 def _singular_message(model: _Model, s: sp.csr_matrix, iteration: int) -> str:
@@ -506,7 +605,16 @@ def _check_cancel(cancel: Callable[[], bool] | None) -> None:
         raise Cancelled("bundle adjustment cancelled")
 
 
-def _largest(model: _Model, d_photo: np.ndarray, d_point: np.ndarray) -> tuple[float, str]:
+def _largest(model: _Model, d_photo: np.ndarray, d_point: np.ndarray,
+             d_cam: np.ndarray | None = None) -> tuple[float, str]:
+    if d_cam is not None and len(d_cam):  # a camera step by its effect at the image corner (mm)
+        eff = model.calib.image_effect_mm(d_cam, model.r_max_mm)
+        q = int(np.argmax(eff))
+        va, where = _largest(model, d_photo, d_point)
+        if not np.isfinite(eff[q]) or eff[q] > va:
+            return float(eff[q]), (f"{d_cam[q]:.3g} at {model.calib.param_name(q)} "
+                                   f"({eff[q]:.3g} mm at the image corner)")
+        return va, where
     a = np.abs(d_photo).ravel()
     b = np.where(model.point_on[:, None], np.abs(d_point), 0.0).ravel()
     qa = int(np.argmax(a)) if a.size else 0
@@ -549,13 +657,13 @@ def _iterate(model: _Model, state: _State, opt: BundleOptions, progress, cancel,
         first_try = True
         while True:
             red = model.reduce(lin, lam, it)
-            d_photo, d_point = _solve_reduced(model, red, lin, opt.condition_limit,
-                                              check=(it == 1 and first_try), iteration=it)
-            largest, where = _largest(model, d_photo, d_point)
+            d_photo, d_point, d_cam = _solve_reduced(model, red, lin, opt.condition_limit,
+                                                     check=(it == 1 and first_try), iteration=it)
+            largest, where = _largest(model, d_photo, d_point, d_cam)
             if first_try:
                 gn_where = where
             first_try = False
-            trial = state.plus(d_photo, d_point, model.point_on)
+            trial = state.plus(d_photo, d_point, model.point_on, d_cam)
             new_cost = model.cost(trial) if np.isfinite(largest) else np.inf
             small = largest < opt.step_tolerance
             if np.isfinite(new_cost) and (new_cost <= cost or small):
@@ -620,7 +728,8 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
     if model.any_fixed:  # fixed coordinates start (and stay) at their given values
         kk, cc = np.nonzero(model.cfixed)
         x0[prob.ctrl_point[kk], cc] = prob.ctrl_xyz_m[kk, cc]
-    state = _State(c0.copy(), a0.copy(), np.where(np.isfinite(x0), x0, 0.0))
+    k0 = model.calib.k0.copy() if model.calib is not None else np.zeros(0)
+    state = _State(c0.copy(), a0.copy(), np.where(np.isfinite(x0), x0, 0.0), k0)
     crit = stats.critical_value(opt.alpha)
     lev = None
     timings: list[float] = []
@@ -716,7 +825,7 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
     red = model.reduce(lin, 0.0, 0)
     # every observation of a solved point, active or rejected
     every = np.flatnonzero(model.point_on[model.pt])
-    r_all, jc_all, jp_all, _ = model.linearise(state, every)
+    r_all, jc_all, jp_all, jk_all, _ = model.linearise_all(state, every)
     try:
         inv = stats.BandedCholesky(red.s, model.order, model.bandwidth)
     except np.linalg.LinAlgError as exc:
@@ -726,6 +835,9 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
     cof = stats.observation_cofactors(inv, red.vinv, lin.wb, model.ph[model.ia], model.pt[model.ia],
                                       model.ph[every], model.pt[every], jc_all, jp_all,
                                       np.isin(every, model.ia), n_p, n_n)
+    cam = None
+    if model.calib is not None:  # the camera parameters: Q = Q₀ + M Mᵀ
+        cam = _camera_cofactors(model, inv, red, cof, every, jc_all, jk_all, jp_all)
     if model.any_fixed:  # a fixed coordinate has no variance (its identity block is not one)
         q_point = cof.q_point.copy()
         jj, cc = np.nonzero(model.fixed_on)
@@ -759,6 +871,8 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
     out = {"q_photo": cof.q_photo, "q_point": cof.q_point, "r_img": red_img, "w": w_img,
            "r_ctrl": red_ctrl, "ctrl_w": w_ctrl, "res_w": res_w, "band": model.bandwidth,
            "inv": inv, "q_cp": cof.q_cp, "every": every, "jc": jc_all, "jp": jp_all}  # for snooping
+    if cam is not None:
+        out.update(cam)
     # GNSS and IMU
     for key, photo, active, res, sigma, sl in (
             ("gnss", p.gnss_photo, model.ga, model.gnss_residual(state) if len(p.gnss_photo) else None,
@@ -775,6 +889,47 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
             ww = np.where(active & (rr > 1e-6), res / sigma / np.sqrt(rr), np.nan)
         out[f"r_{key}"] = rr
         out[f"{key}_w"] = ww
+    return out
+
+
+def _camera_cofactors(model: _Model, inv, red: _Reduced, cof, every: np.ndarray, jc_all: np.ndarray,
+                      jk_all: np.ndarray, jp_all: np.ndarray) -> dict:
+    """Correct the photo-only cofactors ``cof`` (in place) for the camera parameters; their own
+    cofactors and the terms snooping needs (``calibration.low_rank``)."""
+    x, sc = _camera_schur(inv, red)
+    d = 1.0 / np.sqrt(np.maximum(np.diag(sc), 1e-300))
+    q_kk = np.linalg.inv(sc * d[:, None] * d[None, :]) * d[:, None] * d[None, :]
+    q_kk = 0.5 * (q_kk + q_kk.T)
+    pos = np.searchsorted(every, model.ia)
+    lr = calibration.low_rank(x, q_kk, jc_all[pos], jk_all[pos], jp_all[pos], model.ph[model.ia],
+                              model.pt[model.ia], red.vinv, model.n_n)
+    base = {"q_cp0": cof.q_cp.copy(), "q_point0": cof.q_point.copy()}
+    ph_e, pt_e = model.ph[every], model.pt[every]
+    cof.q_photo = cof.q_photo + lr.t_photo @ np.swapaxes(lr.t_photo, 1, 2)
+    cof.q_point = cof.q_point + lr.m_point @ np.swapaxes(lr.m_point, 1, 2)
+    cof.q_cp = cof.q_cp + lr.t_photo[ph_e] @ np.swapaxes(lr.m_point[pt_e], 1, 2)
+    jm = calibration.observation_terms(lr, jc_all, jk_all, jp_all, ph_e, pt_e)
+    cof.q_obs = cof.q_obs + np.einsum("eik,eik->ei", jm, jm)
+    q_pk = -(x @ q_kk).reshape(model.n_p, 6, -1)
+    return {**base, "jm": jm, "m_point": lr.m_point, "q_kk": q_kk, "q_pk": q_pk}
+
+
+def _camera_estimates(model: _Model, state: _State, tests: dict | None, s2: float) -> list[CameraEstimate]:
+    c = model.calib
+    cams = c.cameras_at(state.k)
+    out = []
+    for b, (ci, names) in enumerate(zip(c.cam, c.names)):
+        sl = slice(c.offsets[b], c.offsets[b + 1])
+        n = len(names)
+        if tests is not None and "q_kk" in tests:
+            cov = tests["q_kk"][sl, sl] * s2
+            pcov = tests["q_pk"][:, :, sl] * s2
+        else:
+            cov = np.full((n, n), np.nan)
+            pcov = np.full((model.n_p, 6, n), np.nan)
+        out.append(CameraEstimate(label=c.labels[b], camera=cams[ci], names=names, values=state.k[sl].copy(),
+                                  start=c.k0[sl].copy(), cov=cov, photo_cov=pcov,
+                                  photos=np.flatnonzero(c.photo_camera == ci)))
     return out
 
 
@@ -831,6 +986,10 @@ def _result(model: _Model, state: _State, iterations: int, total_it: int, cost: 
         gnss_w = np.full(gnss_res.shape, nan)
         imu_w = np.full(imu_res.shape, nan)
         groups = {}
+    cameras = _camera_estimates(model, state, tests, s2) if model.calib is not None else []
+    if cameras and tests is not None:
+        warnings += calibration.camera_warnings(cameras, sigma_photo, opt.correlation_warning,
+                                                near_vertical=_near_vertical(state))
     rejected_img = ~model.obs_on & model.point_on[model.pt]
     with np.errstate(invalid="ignore"):
         blunder = (np.abs(np.nan_to_num(w_img)) > crit).any(axis=1) & model.point_on[model.pt]
@@ -846,7 +1005,21 @@ def _result(model: _Model, state: _State, iterations: int, total_it: int, cost: 
         photo_cov=photo_cov, point_cov=point_cov, critical_w=crit, rejections=rejections,
         variance_components=groups, warnings=warnings, timings_s=timings, covariance_s=cov_s,
         total_iterations=total_it, n_observations=model.n_obs, n_unknowns=model.n_unknowns,
-        residual_measured=residual_measured, ctrl_fixed=model.cfixed.copy())
+        residual_measured=residual_measured, ctrl_fixed=model.cfixed.copy(), cameras=cameras,
+        datum=p.datum)
+
+
+def _near_vertical(state: _State, limit_deg: float = 10.0) -> bool:
+    """Whether the photos look (nearly) straight down: every tilt below ``limit_deg``."""
+    return bool(np.all(near_vertical_photos(state.ang, limit_deg)))
+
+
+def near_vertical_photos(angles_rad: np.ndarray, limit_deg: float = 10.0) -> np.ndarray:
+    """Per photo: is the camera axis within ``limit_deg`` of the vertical (looking down)?"""
+    a = rotation.matrix(*np.asarray(angles_rad).T)
+    # the camera axis (−z of the image frame) in the object frame: −(third row of A)
+    axis_z = -a[:, 2, 2]
+    return axis_z < -np.cos(np.radians(limit_deg))
 
 
 # --------------------------------------------------------------------------------------

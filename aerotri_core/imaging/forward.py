@@ -388,6 +388,116 @@ class BlockImageModel:
         return out
 
 
+    # --- self-calibration: the cameras as unknowns ----------------------------------------
+
+    def with_cameras(self, cameras: list[Camera]) -> BlockImageModel:
+        """The same photos with ``cameras[i]`` in place of ``self.cameras[i]`` (the estimated
+        cameras of a self-calibrating bundle); earth curvature c ∝ 1/f² follows the focal length."""
+        models = []
+        for i, m in enumerate(self.models):
+            new = cameras[int(self.camera_index[i])]
+            f0, f1 = m.camera.focal_length_mm, new.focal_length_mm
+            models.append(dataclasses.replace(m, camera=new, curvature_c=m.curvature_c * (f0 / f1) ** 2))
+        return BlockImageModel(models)
+
+    def camera_jacobian(self, xy_ideal_mm: np.ndarray, photo: np.ndarray, focal_mm: np.ndarray,
+                        names: tuple[str, ...]) -> np.ndarray:
+        """d measured / d camera parameter (n, 2, len(names)) of observations at ideal ``xy_ideal_mm``
+        on photos ``photo``, for parameters ``names`` of ``CAMERA_PARAMS`` of each photo's camera.
+
+        Analytic, through the chain of ``predict``: the focal length scales the ideal coordinates
+        (x = −f u/w: ∂x/∂f = x/f) and enters refraction (r²/f²) and earth curvature (c ∝ 1/f²);
+        the principal point is a shift of the fiducial mm; k1..k3 and p1, p2 are the lens model at
+        the position after refraction and curvature (``lens_jacobian``); everything then through
+        the inverse interior orientation.
+        """
+        xy = np.asarray(xy_ideal_mm, dtype=float).reshape(-1, 2)
+        photo = np.asarray(photo, dtype=np.int64)
+        n = len(xy)
+        f = np.asarray(focal_mm, dtype=float)
+        k, c = self.k[photo], self.c[photo]
+        # the atmosphere and its derivative with respect to f at a fixed ideal position
+        r2 = np.sum(xy * xy, axis=1)
+        x1 = xy * (1.0 + k + k * r2 / (f * f))[:, None]  # dr = K (r + r³/f²)
+        dx1_df = xy * (-2.0 * k * r2 / f**3)[:, None]
+        r1 = np.sum(x1 * x1, axis=1)
+        xa = x1 * (1.0 - c * r1)[:, None]  # dr = −c r³, c ∝ 1/f²
+        j2 = (1.0 - c * r1)[:, None, None] * np.eye(2) - (2 * c)[:, None, None] * x1[:, :, None] * x1[:, None, :]
+        dxa_df = np.einsum("nij,nj->ni", j2, dx1_df) + x1 * (2.0 * c * r1 / f)[:, None]
+        _, ja = atmosphere_jacobian(xy, k, c, f)
+        jl = np.empty((n, 2, 2))
+        for ci, cam in enumerate(self.cameras):
+            sel = np.flatnonzero(self.camera_index[photo] == ci)
+            if sel.size:
+                _, jl[sel] = lens_jacobian(cam, xa[sel])
+        jio = self.a[photo].copy()
+        if self.projective.any():
+            measured = None
+            for p in np.unique(photo[self.projective[photo]]):
+                sel = np.flatnonzero(photo == p)
+                if measured is None:
+                    measured, _ = self.predict(xy, photo, jacobian=False)
+                jio[sel] = _projective_inverse_jacobian(self.models[p].io, measured[sel])
+        out = np.empty((n, 2, len(names)))
+        xs, ys = xa[:, 0], xa[:, 1]
+        ra = xs * xs + ys * ys
+        for q, name in enumerate(names):
+            if name == "focal_length_mm":  # through collinearity, the atmosphere and the lens
+                g = np.einsum("nij,nj->ni", jl, np.einsum("nij,nj->ni", ja, xy / f[:, None]) + dxa_df)
+            elif name == "principal_point_x_mm":
+                g = np.column_stack([np.ones(n), np.zeros(n)])
+            elif name == "principal_point_y_mm":
+                g = np.column_stack([np.zeros(n), np.ones(n)])
+            elif name in ("k1", "k2", "k3"):  # dr/r = k0 + k1 r² + k2 r⁴ + k3 r⁶
+                g = xa * (ra ** int(name[1]))[:, None]
+            elif name == "p1":  # dx = p1 (r² + 2x²) + 2 p2 x y, dy = p2 (r² + 2y²) + 2 p1 x y
+                g = np.column_stack([ra + 2 * xs * xs, 2 * xs * ys])
+            elif name == "p2":
+                g = np.column_stack([2 * xs * ys, ra + 2 * ys * ys])
+            else:
+                raise ValueError(f"unknown camera parameter {name!r}")
+            out[:, :, q] = np.einsum("nij,nj->ni", jio, g)
+        return out
+
+
+# the camera parameters a self-calibrating bundle can estimate, in their order (units: mm and
+# the lens model's own: k_i in mm^-2i, p_i in mm^-1)
+CAMERA_PARAMS = ("focal_length_mm", "principal_point_x_mm", "principal_point_y_mm", "k1", "k2", "k3", "p1", "p2")
+
+
+def camera_values(camera: Camera, names: tuple[str, ...]) -> np.ndarray:
+    """The current values of camera parameters ``names`` (0 for a lens term the camera lacks)."""
+    k = np.zeros(4)
+    if camera.radial_k is not None:
+        k[: len(camera.radial_k)] = camera.radial_k
+    p = np.zeros(2) if camera.decentering_p is None else np.asarray(camera.decentering_p, float)
+    table = {"focal_length_mm": camera.focal_length_mm, "principal_point_x_mm": camera.principal_point_mm[0],
+             "principal_point_y_mm": camera.principal_point_mm[1], "k1": k[1], "k2": k[2], "k3": k[3],
+             "p1": p[0], "p2": p[1]}
+    return np.array([float(table[n]) for n in names])
+
+
+def camera_with(camera: Camera, names: tuple[str, ...], values: np.ndarray) -> Camera:
+    """A copy of ``camera`` with parameters ``names`` set to ``values``."""
+    vals = dict(zip(names, (float(v) for v in values)))
+    pp = np.array(camera.principal_point_mm, dtype=float)
+    pp[0] = vals.get("principal_point_x_mm", pp[0])
+    pp[1] = vals.get("principal_point_y_mm", pp[1])
+    changes: dict = {"focal_length_mm": vals.get("focal_length_mm", camera.focal_length_mm),
+                     "principal_point_mm": pp}
+    if any(n in vals for n in ("k1", "k2", "k3")):
+        k = np.zeros(4)
+        if camera.radial_k is not None:
+            k[: len(camera.radial_k)] = camera.radial_k
+        for i in (1, 2, 3):
+            k[i] = vals.get(f"k{i}", k[i])
+        changes["radial_k"] = k
+    if "p1" in vals or "p2" in vals:
+        p = np.zeros(2) if camera.decentering_p is None else np.array(camera.decentering_p, float)
+        changes["decentering_p"] = np.array([vals.get("p1", p[0]), vals.get("p2", p[1])])
+    return dataclasses.replace(camera, **changes)
+
+
 def _compose(outer, inner):
     """The 2×2 product outer · inner of component tuples (j00, j01, j10, j11); inner None: identity."""
     if inner is None:

@@ -44,6 +44,9 @@ class Camera:
     radial_dr_um: np.ndarray | None = None
     radial_k: np.ndarray | None = None  # dr = k0 r + k1 r^3 + k2 r^5 + k3 r^7 (mm)
     decentering_p: np.ndarray | None = None  # (p1, p2)
+    # a-priori sigmas of the nominal values for self-calibration ([camera.calibration_sigma]),
+    # by parameter (imaging.forward.CAMERA_PARAMS); a calibrated parameter not listed is free
+    calibration_sigma: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -128,6 +131,11 @@ class Options:
     robust: bool = False  # [adjustment] robust: Huber re-weighting before the tests (bundle)
     interior_tolerance_um: float = 30.0  # [adjustment] interior_tolerance_um: the fiducial gate
     alpha: float = 0.05  # [adjustment] alpha: block-wise level of the blunder tests
+    # [adjustment] calibrate: camera name → parameters the bundle estimates (project.selfcal)
+    calibrate: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    datum: str = "control"  # [adjustment] datum: "control" or "inner" (free network)
+    scale_points: tuple[str, str] | None = None  # [adjustment] scale_points (inner datum)
+    scale_distance_m: float = math.nan  # [adjustment] scale_distance_m
 
 
 @dataclass

@@ -18,6 +18,7 @@ from ..errors import InputError
 from .model import (IO_MODELS, Camera, CameraKind, Control, ControlType, FiducialMarks, ImagePoints, Options,
                     PhotoInfo, Project, Strip, Weights, group_rows)
 from .schema import check_keys
+from .selfcal import read_calibrate, read_calibration_sigma, read_datum
 from .tables import Table, check_id, read_table
 
 if sys.version_info >= (3, 11):
@@ -157,6 +158,7 @@ def _read_camera(sec: _Section) -> Camera:
         radial_dr_um=dr_tab,
         radial_k=k,
         decentering_p=sec.vector("decentering_p", 2),
+        calibration_sigma=read_calibration_sigma(sec.data.get("calibration_sigma"), sec.name, sec.file),
     )
 
 
@@ -251,7 +253,9 @@ def read_project(path, method: str | None = None) -> Project:
         robust=adj.boolean("robust", False),
         interior_tolerance_um=adj.number("interior_tolerance_um", 30.0, positive=True),
         alpha=_alpha(adj),
+        calibrate=read_calibrate(adj.data, cameras, file),
     )
+    options.datum, options.scale_points, options.scale_distance_m = read_datum(adj.data, file)
 
     photo_info = _read_photos(base, meas, cameras)
     photos = [p for s in strips for p in s.photos]

@@ -15,7 +15,7 @@ from ..errors import InputError
 CAMERA_KEYS = frozenset({
     "focal_length_mm", "principal_point_mm", "fiducials_mm", "pixel_size_mm", "image_size_px",
     "interior_orientation", "radial_distortion_radius_mm", "radial_distortion_um", "radial_distortion_k",
-    "decentering_p",
+    "decentering_p", "calibration_sigma",
 })
 STRIP_KEYS = frozenset({"name", "photos", "flying_height_m", "ground_height_m"})
 
@@ -30,7 +30,8 @@ SECTIONS: dict[str, frozenset[str]] = {
     "corrections": frozenset({"refraction", "earth_curvature"}),
     "weights": frozenset({"image_um", "control_xy_m", "control_h_m", "gnss_xy_m", "gnss_h_m", "imu_deg"}),
     "adjustment": frozenset({"polynomial_degree", "reject_blunders", "max_iterations", "robust",
-                             "interior_tolerance_um", "alpha"}),
+                             "interior_tolerance_um", "alpha", "calibrate", "datum", "scale_points",
+                             "scale_distance_m"}),
 }
 
 

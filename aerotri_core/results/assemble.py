@@ -132,7 +132,11 @@ def solution_from(project: Project, refined: Refined, frame, control: ControlLoc
         "warnings": warnings,
     }
     if stats.bundle is not None:
-        report["bundle"] = stats.bundle
+        report["bundle"] = {k: v for k, v in stats.bundle.items() if k not in ("cameras", "datum")}
+        if "cameras" in stats.bundle:  # the cameras as the bundle used or estimated them
+            report["cameras"] = stats.bundle["cameras"]
+        if "datum" in stats.bundle:
+            report["datum"] = stats.bundle["datum"]
     if stats.polynomial is not None:
         report["polynomial"] = stats.polynomial
     return Solution(name=project.name, method=project.method, crs=project.crs, crs_wkt=frame.wkt,

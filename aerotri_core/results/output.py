@@ -16,6 +16,7 @@ from ..atomic import remove_stale_staging, staged, write_text_files  # noqa: F40
 from ..geometry.crs import is_local, urn
 from ..solution import COLUMNS, Solution, cell
 
+CAMERA_COLUMNS = ["camera", "parameter", "value", "sigma"]  # cameras.csv (bundle runs)
 CSV_FILES = {"points": "points.csv", "photos": "photos.csv", "models": "models.csv",
              "image_residuals": "image_residuals.csv"}
 
@@ -71,6 +72,9 @@ def write_outputs(solution: Solution, out_dir) -> list[Path]:
     with staged(out_dir) as (stage, moved):
         for table, name in CSV_FILES.items():
             _write_csv(stage / name, COLUMNS[table], solution.table(table))
+        if solution.report.get("cameras"):  # the bundle's cameras, estimated or fixed
+            from ..bundle.calibration import camera_rows
+            _write_csv(stage / "cameras.csv", CAMERA_COLUMNS, camera_rows(solution.report["cameras"]))
         with open(stage / "report.json", "w", encoding="utf-8") as fh:
             json.dump(_clean(solution.report), fh, indent=2, allow_nan=False)
         for table in ("points", "photos"):
