@@ -257,7 +257,8 @@ def camera_report(project, prob, res, names: list[str]) -> list[dict]:
             with np.errstate(invalid="ignore", divide="ignore"):
                 r_eo = np.abs(e.photo_cov[photos] / ps[:, :, None] / e.sigma[None, None, :])
             entry["eo_correlations"] = [
-                {"parameter": n, **{eo: float(np.nanmax(r_eo[:, a, q], initial=0.0)) for a, eo in enumerate(EO_NAMES)}}
+                {"parameter": n,
+                 **{eo: float(np.nanmax(r_eo[:, a, q], initial=0.0)) for a, eo in enumerate(EO_NAMES)}}
                 for q, n in enumerate(e.names)]
         out.append(entry)
     return out

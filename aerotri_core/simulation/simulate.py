@@ -74,6 +74,13 @@ class SimOptions:
     seed: int = 1
     alternate_directions: bool = True  # blocks: every second strip flown the other way
     name: str = ""  # [project] name; empty: a generated one
+    # an unknown camera: the images are made with the nominal camera changed by these, the
+    # project file gives the nominal one (truth in truth_camera.json)
+    focal_error_mm: float = 0.0  # true focal length = nominal + this
+    principal_point_error_mm: float = 0.0  # true principal point = nominal + (this, this)
+    radial_error_um: float = 0.0  # a radial k1 r³ of this size at the format edge (half the shorter side)
+    calibrate: str = ""  # [adjustment] calibrate of the project: comma-separated, e.g. "focal_length,k1"
+    noise_seed: int | None = None  # the image noise from its own seed (the same scene, another draw)
 
 
 SAMPLE = SimOptions(n_photos=11, overlap=0.60, tilt_deg=1.5, relief_m=60.0, noise_um=3.0,
@@ -192,6 +199,19 @@ def _check(o: SimOptions) -> int:
         raise bad("noise_um, n_check and points_per_model must not be negative")
     if not (-80.0 <= o.lat_deg <= 84.0 or o.crs != "auto"):
         raise bad(f"crs 'auto' (UTM) needs a latitude in [-80, 84], got {o.lat_deg}")
+    for name in ("focal_error_mm", "principal_point_error_mm", "radial_error_um"):
+        if not math.isfinite(getattr(o, name)):
+            raise bad(f"{name} must be a finite number, got {getattr(o, name)!r}")
+    if abs(o.focal_error_mm) >= 0.5 * o.focal_length_mm:
+        raise bad(f"focal_error_mm must be smaller than half the focal length, got {o.focal_error_mm}")
+    if o.calibrate:
+        from ..project.selfcal import CALIBRATE_NAMES
+        unknown = [c for c in _calibrate_list(o) if c not in CALIBRATE_NAMES]
+        if unknown:
+            raise bad(f"calibrate: unknown camera parameter {unknown[0]!r}; known: {', '.join(CALIBRATE_NAMES)}")
+        if o.camera != "digital" and o.distortion and any(c in ("k1", "k2", "k3") for c in _calibrate_list(o)):
+            raise bad("calibrate k1..k3 needs a polynomial radial distortion: use camera digital, or "
+                      "no_distortion (the film and mm cameras give their distortion as a table)")
     if o.control.startswith("every:"):
         k = o.control[6:]
         if not (k.isdigit() and int(k) >= 1):
@@ -200,6 +220,28 @@ def _check(o: SimOptions) -> int:
     if o.control not in ("ends_middle", "edges", "none"):
         raise bad(f"control must be ends_middle, every:K, edges or none, got {o.control!r}")
     return 0
+
+
+def _calibrate_list(o: SimOptions) -> list[str]:
+    return [c.strip() for c in o.calibrate.split(",") if c.strip()]
+
+
+def radial_error_k1(o: SimOptions) -> float:
+    """k1 (mm⁻²) of the radial error: k1 r³ = radial_error_um at the format edge."""
+    r_edge = 0.5 * min(_format_mm(o))
+    return o.radial_error_um * 1e-3 / r_edge**3
+
+
+def true_camera(o: SimOptions) -> dict:
+    """The camera the images were made with (imaging.forward.CAMERA_PARAMS names; mm)."""
+    pp = np.array(PRINCIPAL_POINT_MM if o.principal_point else (0.0, 0.0)) + o.principal_point_error_mm
+    k = np.array(DIGITAL_RADIAL_K if (o.distortion and o.camera == "digital") else (0.0, 0.0, 0.0, 0.0))
+    k = k + np.array([0.0, radial_error_k1(o), 0.0, 0.0])
+    p = DECENTERING_P if o.distortion else (0.0, 0.0)
+    return {"focal_length_mm": o.focal_length_mm + o.focal_error_mm, "principal_point_x_mm": float(pp[0]),
+            "principal_point_y_mm": float(pp[1]), "k1": float(k[1]), "k2": float(k[2]), "k3": float(k[3]),
+            "p1": float(p[0]), "p2": float(p[1]),
+            "radial_table": bool(o.distortion and o.camera != "digital")}
 
 
 def _format_mm(o: SimOptions) -> tuple[float, float]:
@@ -440,8 +482,9 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
     # 3. collinearity in ECEF: q ∝ A R_enu_from_ecef(camera) (X − C); x = −f qx/qz, y = −f qy/qz
     q = np.einsum("mij,mpj->mpi", r_image_from_ecef, xyz[None, :, :] - cam_xyz[:, None, :])
     with np.errstate(divide="ignore", invalid="ignore"):
-        ideal = -o.focal_length_mm * q[..., :2] / q[..., 2:3]
-    inside = (q[..., 2] < 0) & (np.abs(ideal[..., 0]) <= half_x_mm) & (np.abs(ideal[..., 1]) <= half_y_mm)
+        ideal = -(o.focal_length_mm + o.focal_error_mm) * q[..., :2] / q[..., 2:3]  # the true focal length
+    shifted = ideal + o.principal_point_error_mm  # on the format: the unknown principal point shift too
+    inside = (q[..., 2] < 0) & (np.abs(shifted[..., 0]) <= half_x_mm) & (np.abs(shifted[..., 1]) <= half_y_mm)
     seen = inside.sum(axis=0) >= 2
     xyz_idx, check_idx = _control(o, every_k, strip, kind, station, slot, seen, along, strip * spacing_m + across,
                                   base_m, spacing_m, across_mm * to_m)
@@ -494,6 +537,7 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
         _write_csv(fid_path, ["photo", "mark", "x", "y"], fid_rows, im_dec)
     crs_text = ":".join(crs.to_authority()) if crs.to_authority() else o.crs
     _write_text(out / "project.toml", _project_toml(o, crs_text, camera_toml, photo_ids, photo_strip, cam_h_m))
+    _write_text(out / "truth_camera.json", json.dumps(true_camera(o), indent=2) + "\n")
     return SimResult(out, out / "project.toml", out / "image_points.csv", fid_path, out / "control.csv",
                      out / "truth_points.csv", out / "truth_photos.csv", crs_text, point_ids, pts_enh,
                      photo_ids, cam_enh, opk_deg, strip_names, control_types, (lat0, lon0, h0), int(obs_photo.size))
@@ -510,15 +554,24 @@ def _observe(o: SimOptions, xy: np.ndarray, obs_photo: np.ndarray, photo_ids: li
     fid_random = rng.uniform(-1, 1, (len(FIDUCIALS_MM), 2))
     noise = rng.standard_normal((obs_photo.size, 2)) * o.noise_um * 1e-3
     fid_noise = rng.standard_normal((n_cam, len(FIDUCIALS_MM), 2)) * 0.5 * o.noise_um * 1e-3
+    if o.noise_seed is not None:  # the same scene, another draw of the noise
+        nrng = np.random.default_rng(o.noise_seed)
+        noise = nrng.standard_normal((obs_photo.size, 2)) * o.noise_um * 1e-3
+        fid_noise = nrng.standard_normal((n_cam, len(FIDUCIALS_MM), 2)) * 0.5 * o.noise_um * 1e-3
     k_refr = refraction_k(cam_h_m / 1000.0, o.ground_height_m / 1000.0)
+    f_true = o.focal_length_mm + o.focal_error_mm
     if o.refraction:
-        xy = add_refraction(xy, o.focal_length_mm, k_refr)
+        xy = add_refraction(xy, f_true, k_refr)
     camera_toml = [f"focal_length_mm = {float(o.focal_length_mm)!r}"]
     pp = np.array(PRINCIPAL_POINT_MM if o.principal_point else (0.0, 0.0))
     camera_toml.append(f"principal_point_mm = {pp.tolist()!r}")
+    dk1 = radial_error_k1(o)  # an unknown radial term k1 r³ (at the ideal position, as the lens model)
+    if dk1 and not (o.distortion and o.camera == "digital"):
+        xy = add_distortion(xy, k=(0.0, dk1, 0.0, 0.0))
+    pp = pp + o.principal_point_error_mm  # the true principal point
     if o.distortion:
         if o.camera == "digital":
-            xy = add_distortion(xy, k=DIGITAL_RADIAL_K, p=DECENTERING_P)
+            xy = add_distortion(xy, k=np.add(DIGITAL_RADIAL_K, (0.0, dk1, 0.0, 0.0)), p=DECENTERING_P)
             camera_toml.append(f"radial_distortion_k = {list(DIGITAL_RADIAL_K)!r}")
         else:
             xy = add_distortion(xy, RADIAL_RADIUS_MM, RADIAL_UM, p=DECENTERING_P)
@@ -576,6 +629,8 @@ def _project_toml(o: SimOptions, crs_text, camera_toml, photo_ids, photo_strip, 
     lines += ["[corrections]", f"refraction = {str(o.refraction).lower()}", "earth_curvature = true", "",
               "[weights]", f"image_um = {float(max(o.noise_um, 1.0))!r}", "control_xy_m = 0.02",
               "control_h_m = 0.04", ""]
+    if o.calibrate:
+        lines += ["[adjustment]", f"calibrate = {json.dumps(_calibrate_list(o))}", ""]
     return "\n".join(lines)
 
 
