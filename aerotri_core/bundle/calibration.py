@@ -180,13 +180,20 @@ def camera_warnings(estimates, photo_sigma: np.ndarray, limit: float = 0.95, eo_
                 if share[e] >= 0.5:
                     eo = ("X", "Y", "Z", "omega", "phi", "kappa")[e]
                     extra = ""
-                    if name == "focal_length_mm" and eo == "Z":
-                        extra = (" — the focal length cannot be separated from the flying height"
-                                 + (" of near-vertical photos" if near_vertical else "") + "; fly a second strip at another height, add height control "
-                                 "or GNSS camera positions, or fix the focal length")
-                    elif name.startswith("principal_point") and eo in ("X", "Y", "omega", "phi"):
+                    if name == "focal_length_mm" and near_vertical and eo == "Z":
+                        extra = (" — the focal length cannot be separated from the flying height of "
+                                 "near-vertical photos; fly a second strip at another height, add height "
+                                 "control or GNSS camera positions, or fix the focal length")
+                    elif name == "focal_length_mm":
+                        extra = (" — the focal length cannot be separated from the distances of the cameras "
+                                 "in this convergent network; add photos from other distances, photos rolled "
+                                 "by 90°, or points at different depths, or fix the focal length")
+                    elif name.startswith("principal_point") and near_vertical and eo in ("X", "Y", "omega", "phi"):
                         extra = (" — the principal point cannot be separated from the camera position and "
                                  "tilt of near-vertical photos; add cross strips or convergent photos, or fix it")
+                    elif name.startswith("principal_point"):
+                        extra = (" — the principal point cannot be separated from the tilts of the photos; "
+                                 "add photos rolled by 90° about their axis, or fix it")
                     out.append(f"camera {est.label}: {name} is correlated with {eo} of "
                                f"{int(round(share[e] * photos.size))} of its {photos.size} photos "
                                f"(up to {strong[e]:.2f}){extra or '; fix it or add control'}")

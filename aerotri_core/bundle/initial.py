@@ -65,7 +65,7 @@ def start_values(problem: BundleProblem, flying_height_m: float | None = None) -
     known[prob.ctrl_point[full]] = prob.ctrl_xyz_m[full]
     is_ctrl = np.zeros(n_n, bool)
     is_ctrl[prob.ctrl_point[full]] = True
-    z_ref = float(np.nanmean(prob.ctrl_xyz_m[:, 2])) if np.isfinite(prob.ctrl_xyz_m[:, 2]).any() else 0.0
+    z_ref = _ground_height(prob, flying_height_m)
     while True:
         if placed.any():
             pts = intersect(prob, c, ang, placed)
@@ -120,6 +120,17 @@ def start_values(problem: BundleProblem, flying_height_m: float | None = None) -
     return BundleStart(photo_xyz_m=c, photo_angles_rad=ang, points_m=points)
 
 
+def _ground_height(prob: BundleProblem, flying_height_m: float | None) -> float:
+    """The mean ground height: of the control heights, else the GNSS camera heights less the
+    flying height above ground, else 0."""
+    zc = prob.ctrl_xyz_m[:, 2]
+    if np.isfinite(zc).any():
+        return float(np.nanmean(zc))
+    if len(prob.gnss_photo) and np.isfinite(prob.gnss_xyz_m[:, 2]).any() and flying_height_m is not None:
+        return float(np.nanmean(prob.gnss_xyz_m[:, 2])) - float(flying_height_m)
+    return 0.0
+
+
 def complete_points(prob: BundleProblem, c: np.ndarray, ang: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Fill the NaN rows of ``points`` (N,3): ray intersection, else full control coordinates,
     else a point on its first ray at its control height (or the mean control height)."""
@@ -164,9 +175,11 @@ def plan_block(prob: BundleProblem, flying_height_m: float | None = None):
 
     Each photo maps its image to the ground plan by a similarity, ground = C + s e^(i kappa)
     image (a vertical camera at height s f above the ground); common points share their
-    plan position and XY control fixes it. The problem is linear: one sparse least squares
-    solve. Returns (C, angles, ok); ok False for photos in a part of the block without
-    2 XY control points or with fewer than 2 points.
+    plan position and XY control fixes it, or the GNSS camera positions (the image centre of a
+    near-vertical photo is below its camera: t = C_xy, weighted low for the tilt), which also
+    give the camera heights. The problem is linear: one sparse least squares solve. Returns
+    (C, angles, ok); ok False for photos in a part of the block without 2 XY control points
+    or 2 GNSS positions, or with fewer than 2 points.
     """
     from scipy.sparse.csgraph import connected_components
 
@@ -178,9 +191,12 @@ def plan_block(prob: BundleProblem, flying_height_m: float | None = None):
     graph = sp.csr_matrix((np.ones(len(ph)), (ph, n_p + pt)), shape=(n_p + n_n, n_p + n_n))
     _, label = connected_components(graph, directed=False)
     ctrl_in = np.bincount(label[n_p + cp], minlength=label.max() + 1)
+    g_xy = np.isfinite(prob.gnss_xyz_m[:, :2]).all(axis=1) if len(prob.gnss_photo) else np.zeros(0, bool)
+    gp, gxy = prob.gnss_photo[g_xy], prob.gnss_xyz_m[g_xy, :2]
+    gnss_in = np.bincount(label[gp], minlength=label.max() + 1)
     pairs = np.unique(ph * n_n + pt)
     n_pts = np.bincount(pairs // n_n, minlength=n_p)
-    ok = (ctrl_in[label[:n_p]] >= 2) & (n_pts >= 2)
+    ok = ((ctrl_in[label[:n_p]] >= 2) | (gnss_in[label[:n_p]] >= 2)) & (n_pts >= 2)
     use = ok[ph]
     if not ok.any():
         return np.full((n_p, 3), np.nan), np.full((n_p, 3), np.nan), ok
@@ -198,8 +214,15 @@ def plan_block(prob: BundleProblem, flying_height_m: float | None = None):
     cols = np.concatenate([cols, (4 * n_p + 2 * cp[:, None] + np.arange(2)).ravel()])
     vals = np.concatenate([vals, np.full(2 * k, w_c)])
     rhs = np.concatenate([np.zeros(2 * m), w_c * cxy.ravel()])
+    if len(gp):  # t_i = C_xy of the photo's GNSS position
+        w_g = 1.0
+        n_r = 2 * m + 2 * k
+        rows = np.concatenate([rows, n_r + np.arange(2 * len(gp))])
+        cols = np.concatenate([cols, (4 * gp[:, None] + 2 + np.arange(2)).ravel()])
+        vals = np.concatenate([vals, np.full(2 * len(gp), w_g)])
+        rhs = np.concatenate([rhs, w_g * gxy.ravel()])
     n_u = 4 * n_p + 2 * n_n
-    a = sp.csr_matrix((vals, (rows, cols)), shape=(2 * m + 2 * k, n_u))
+    a = sp.csr_matrix((vals, (rows, cols)), shape=(len(rhs), n_u))
     nm = (a.T @ a).tocsr()
     g = a.T @ rhs
     # the point block is diagonal (each point coordinate meets only photo parameters): reduce
@@ -216,10 +239,12 @@ def plan_block(prob: BundleProblem, flying_height_m: float | None = None):
     ab = sol[:4 * n_p].reshape(n_p, 4)
     sim = ab[:, 0] + 1j * ab[:, 1]
     scale = np.abs(sim)
-    z_ground = np.full(n_p, float(np.nanmean(prob.ctrl_xyz_m[:, 2])) if np.isfinite(prob.ctrl_xyz_m[:, 2]).any()
-                       else 0.0)
     height = scale * prob.focal_mm if flying_height_m is None else np.full(n_p, float(flying_height_m))
+    z_ground = np.full(n_p, _ground_height(prob, float(np.mean(height))))
     c = np.column_stack([ab[:, 2], ab[:, 3], z_ground + height])
+    if len(prob.gnss_photo):  # the GNSS heights where given
+        gz = np.isfinite(prob.gnss_xyz_m[:, 2])
+        c[prob.gnss_photo[gz], 2] = prob.gnss_xyz_m[gz, 2]
     ang = np.column_stack([np.zeros(n_p), np.zeros(n_p), np.angle(sim)])
     ok &= np.isfinite(c).all(axis=1) & (scale > 0)
     c[~ok] = np.nan

@@ -148,8 +148,18 @@ def _is_correlation(warning: str) -> bool:
     return " ~ " in warning and warning.rsplit(":", 1)[-1].strip().lstrip("-").replace(".", "", 1).isdigit()
 
 
-def summarise_correlations(warnings: list[str]) -> list[str]:
-    """One line for the strong correlations (all are listed in report.json bundle.correlations)."""
+def network_geometry(angles_rad: np.ndarray, limit_deg: float = 10.0) -> str:
+    """"near-vertical" (every camera axis within ``limit_deg`` of the vertical, looking down),
+    "convergent" (none is) or "mixed"."""
+    from .solver import near_vertical_photos
+
+    near = near_vertical_photos(angles_rad, limit_deg)
+    return "near-vertical" if near.all() else ("convergent" if not near.any() else "mixed")
+
+
+def summarise_correlations(warnings: list[str], geometry: str = "near-vertical") -> list[str]:
+    """One line for the strong correlations (all are listed in report.json bundle.correlations),
+    worded by the network's ``geometry`` (``network_geometry``)."""
     corr = [w for w in warnings if _is_correlation(w)]
     rest = [w for w in warnings if not _is_correlation(w)]
     if not corr:
@@ -161,7 +171,14 @@ def summarise_correlations(warnings: list[str]) -> list[str]:
 
     typical = all(same and pair in ("omega ~ Y", "phi ~ X", "Y ~ omega", "X ~ phi")
                   for pair, same in map(kind, corr))
-    note = (" (omega with Y and phi with X of the same photo: normal for near-vertical photos)" if typical else "")
+    if typical and geometry == "near-vertical":
+        note = " (omega with Y and phi with X of the same photo: normal for near-vertical photos)"
+    elif typical:
+        note = (" (the tilts of a photo with its position across its axis: in a convergent network a sign "
+                "that the photos see their points in too narrow a field; spread the points over the whole "
+                "format or add photos from other directions)")
+    else:
+        note = ""
     return rest + [f"{len(corr)} strong correlations (|r| > 0.95) between parameters{note}; "
                    "listed in report.json under bundle.correlations"]
 
@@ -205,7 +222,7 @@ def run_bundle(project, refined, control, ground, frame, prog):
     stats = Adjustment(
         sigma0=res.sigma0, redundancy=res.redundancy, iterations=res.iterations,
         sigma0_source="bundle adjustment (a posteriori, unit weight)",
-        warnings=summarise_correlations(res.warnings),
+        warnings=summarise_correlations(res.warnings, network_geometry(res.photo_angles_rad)),
         bundle={
             "cost": res.cost, "iterations": res.iterations, "total_iterations": res.total_iterations,
             "observations": res.n_observations, "unknowns": res.n_unknowns,
@@ -222,7 +239,7 @@ def run_bundle(project, refined, control, ground, frame, prog):
                 for row in residual_rows if row["blunder"] in ("yes", "rejected")
             ] + [
                 {"kind": "control", "point": ctrl_ids[i], "w": float(np.nanmax(np.abs(res.ctrl_w[i])))}
-                for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), -1).any(axis=1))
+                for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), 3).any(axis=1))
             ],
             "control_residuals": [
                 {"point": ctrl_ids[i], "res_E": float(res.ctrl_residual_m[i, 0]),

@@ -81,6 +81,9 @@ class SimOptions:
     radial_error_um: float = 0.0  # a radial k1 r³ of this size at the format edge (half the shorter side)
     calibrate: str = ""  # [adjustment] calibrate of the project: comma-separated, e.g. "focal_length,k1"
     noise_seed: int | None = None  # the image noise from its own seed (the same scene, another draw)
+    gnss: bool = False  # write GNSS camera positions (photos.csv) with the noise below
+    gnss_xy_m: float = 0.05  # their standard deviation (also their sigma in photos.csv)
+    gnss_h_m: float = 0.10
 
 
 SAMPLE = SimOptions(n_photos=11, overlap=0.60, tilt_deg=1.5, relief_m=60.0, noise_um=3.0,
@@ -217,8 +220,10 @@ def _check(o: SimOptions) -> int:
         if not (k.isdigit() and int(k) >= 1):
             raise bad(f"control 'every:K' needs an integer K >= 1, got {o.control!r}")
         return int(k)
-    if o.control not in ("ends_middle", "edges", "none"):
-        raise bad(f"control must be ends_middle, every:K, edges or none, got {o.control!r}")
+    if o.control not in ("ends_middle", "edges", "one", "none"):
+        raise bad(f"control must be ends_middle, every:K, edges, one or none, got {o.control!r}")
+    if o.gnss and not (o.gnss_xy_m > 0 and o.gnss_h_m > 0):
+        raise bad("gnss_xy_m and gnss_h_m must be positive")
     return 0
 
 
@@ -391,6 +396,12 @@ def _control(o, every_k, strip, kind, station, slot, seen, block_along, block_ac
     elif o.control == "edges":  # both ends of every strip, and every second photo along the outer sides
         side = ((strip == 0) & (slot == -1)) | ((strip == last) & (slot == 1))
         xyz = nadir_outer & (np.isin(station, [0, n - 1]) | (side & (station % 2 == 0)))
+    elif o.control == "one":  # the nadir point nearest the middle of the block
+        xyz = np.zeros_like(seen)
+        cand = np.flatnonzero(seen & (kind == 0))
+        if cand.size:
+            mid_along, mid_across = 0.5 * (n - 1) * base_m, 0.5 * last * spacing_m
+            xyz[cand[np.argmin(np.hypot(block_along[cand] - mid_along, block_across[cand] - mid_across))]] = True
     else:
         xyz = np.zeros_like(seen)
     free = list(np.flatnonzero(seen & ~xyz))
@@ -536,6 +547,11 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
         fid_path = out / "fiducials.csv"
         _write_csv(fid_path, ["photo", "mark", "x", "y"], fid_rows, im_dec)
     crs_text = ":".join(crs.to_authority()) if crs.to_authority() else o.crs
+    if o.gnss:  # camera positions as a GNSS/INS would give them: the truth plus noise (own seed)
+        grng = np.random.default_rng([o.seed, 97] if o.noise_seed is None else [o.noise_seed, 97])
+        g = cam_enh + grng.standard_normal((n_cam, 3)) * [o.gnss_xy_m, o.gnss_xy_m, o.gnss_h_m]
+        _write_csv(out / "photos.csv", ["photo", "E", "N", "H", "sigma_xy_m", "sigma_h_m"],
+                   [[photo_ids[i], *g[i], float(o.gnss_xy_m), float(o.gnss_h_m)] for i in range(n_cam)], 6)
     _write_text(out / "project.toml", _project_toml(o, crs_text, camera_toml, photo_ids, photo_strip, cam_h_m))
     _write_text(out / "truth_camera.json", json.dumps(true_camera(o), indent=2) + "\n")
     return SimResult(out, out / "project.toml", out / "image_points.csv", fid_path, out / "control.csv",
@@ -620,6 +636,8 @@ def _project_toml(o: SimOptions, crs_text, camera_toml, photo_ids, photo_strip, 
              "[camera]", *camera_toml, "", "[measurements]", 'image_points = "image_points.csv"']
     if o.camera == "film":
         lines.append('fiducial_marks = "fiducials.csv"')
+    if o.gnss:
+        lines.append('photos = "photos.csv"')
     lines += ["", "[control]", 'file = "control.csv"', ""]
     for k in range(n_strips):
         photos = ", ".join(s(p) for p, st in zip(photo_ids, photo_strip) if st == k)
