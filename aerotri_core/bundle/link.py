@@ -22,7 +22,7 @@ from .calibration import camera_report
 from .problem import BundleOptions, BundleProblem, BundleStart, CameraUnknowns
 from .robust import adjust_robust
 from .solver import adjust
-from ..errors import SolutionError
+from ..errors import InputError, SolutionError
 from ..records import Adjustment, Ground
 
 
@@ -144,6 +144,36 @@ def start_from(prob: BundleProblem, ground, project) -> BundleStart:
     return BundleStart(c, ang, x)
 
 
+def free_network(prob: BundleProblem, project) -> BundleProblem:
+    """The problem of ``[adjustment] datum = "inner"``: no control and no GNSS positions as
+    observations (they gave the start values only), the scale from ``scale_points``."""
+    import dataclasses
+
+    scale = None
+    if project.options.scale_points is not None:
+        a, b = project.options.scale_points
+        for pid in (a, b):
+            if pid not in prob.point_ids:
+                raise InputError(f"[adjustment] scale_points: point {pid!r} is not measured on two photos")
+        scale = (prob.point_ids.index(a), prob.point_ids.index(b), project.options.scale_distance_m)
+    return dataclasses.replace(
+        prob, ctrl_point=np.zeros(0, int), ctrl_xyz_m=np.zeros((0, 3)), ctrl_sigma_m=np.zeros((0, 3)),
+        gnss_photo=None, gnss_xyz_m=None, gnss_sigma_m=None, imu_photo=None, imu_angles_rad=None,
+        imu_sigma_rad=None, datum="inner", scale_distance=scale)
+
+
+def datum_statement(res) -> str:
+    """The sentence the report gives about an inner datum."""
+    info = res.datum_info
+    scale = info.get("scale")
+    how = (f"the scale from the distance {scale['points'][0]}–{scale['points'][1]} = {scale['distance_m']} m"
+           if scale else "the scale that of the start values (arbitrary: give [adjustment] scale_points and "
+           "scale_distance_m)")
+    return (f"free network (datum = \"inner\"): minimum-trace inner constraints over the {info['n_points']} "
+            f"points; coordinates and precisions are relative to their centroid, not to the control "
+            f"(control and GNSS positions gave the start values only); {how}")
+
+
 def _is_correlation(warning: str) -> bool:
     return " ~ " in warning and warning.rsplit(":", 1)[-1].strip().lstrip("-").replace(".", "", 1).isdigit()
 
@@ -187,6 +217,8 @@ def run_bundle(project, refined, control, ground, frame, prog):
     """Solve the bundle; return (Ground, statistics, image residual rows)."""
     prob, rows = problem_from(project, refined, control, frame)
     start = start_from(prob, ground, project)
+    if project.options.datum == "inner":
+        prob = free_network(prob, project)
     opts = BundleOptions(max_iterations=project.options.max_iterations,
                          reject_blunders=project.options.reject_blunders, alpha_block=project.options.alpha)
     solve = adjust_robust if project.options.robust else adjust
@@ -222,7 +254,8 @@ def run_bundle(project, refined, control, ground, frame, prog):
     stats = Adjustment(
         sigma0=res.sigma0, redundancy=res.redundancy, iterations=res.iterations,
         sigma0_source="bundle adjustment (a posteriori, unit weight)",
-        warnings=summarise_correlations(res.warnings, network_geometry(res.photo_angles_rad)),
+        warnings=summarise_correlations(res.warnings, network_geometry(res.photo_angles_rad))
+        + ([datum_statement(res)] if res.datum == "inner" else []),
         bundle={
             "cost": res.cost, "iterations": res.iterations, "total_iterations": res.total_iterations,
             "observations": res.n_observations, "unknowns": res.n_unknowns,
@@ -233,6 +266,8 @@ def run_bundle(project, refined, control, ground, frame, prog):
             "rejections": res.rejections,
             "correlations": [w for w in res.warnings if _is_correlation(w)],
             "cameras": camera_report(project, prob, res, camera_names(project, prob)),
+            "datum": ({"type": "inner", **res.datum_info, "statement": datum_statement(res)} if res.datum == "inner"
+                      else {"type": "control"}),
             "blunders": [
                 {"kind": "image", "photo": row["photo"], "point": row["point"],
                  "w": max(abs(row["w_x"]), abs(row["w_y"]))}

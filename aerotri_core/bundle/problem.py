@@ -270,6 +270,7 @@ class BundleResult:
     ctrl_fixed: np.ndarray | None = None  # (K, 3) control coordinates held fixed (sigma 0)
     cameras: list = field(default_factory=list)  # CameraEstimate per calibrated camera
     datum: str = "control"
+    datum_info: dict = field(default_factory=dict)  # inner datum: centroid, scale, the minimal datum used
 
 
 @dataclass

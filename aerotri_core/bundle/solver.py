@@ -167,6 +167,8 @@ class _Model:
         self.calib = calibration.Layout(prob) if prob.calibration is not None else None
         self.n_k = self.calib.n if self.calib is not None else 0
         self.r_max_mm = float(np.max(np.hypot(*prob.obs_xy_mm.T), initial=1.0))
+        self.inner = False
+        self.datum_points: list[tuple[int, int]] = []
         if self.chain is not None:  # the measurements as measured, through the image model
             self.obs, self.sig = prob.obs_measured, prob.obs_sigma_measured
         else:
@@ -264,6 +266,8 @@ class _Model:
         self._check_datum()
 
     def _check_datum(self) -> None:
+        if self.inner:  # fixed by the minimal datum of datum.fix_minimal
+            return
         p = self.p
         ka = self.ka | (self.cfixed & self.point_on[self.cp][:, None])
         cx = p.ctrl_xyz_m
@@ -723,6 +727,11 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
             raise SolutionError(f"no start value for point {prob.point_ids[bad[0]]} (its rays do not "
                                 f"intersect in front of the photos); {bad.size} such points")
         model.plan_xy = np.nan_to_num(x0[:, :2])
+    if prob.datum == "inner":  # a free network: a minimal datum now, the inner one at the end
+        from . import datum as inner_datum
+
+        model.inner = True
+        model.datum_points = inner_datum.fix_minimal(model, x0)
     model.check_geometry()
     x0 = np.array(x0, dtype=float)
     if model.any_fixed:  # fixed coordinates start (and stay) at their given values
@@ -771,7 +780,37 @@ def adjust(problem: BundleProblem, start: BundleStart, options: BundleOptions | 
             progress(0.0, f"rejected {where} (w = {wval:.2f}); re-solving")
     result = _result(model, state, iterations, total_it, cost, tests, crit, rejections, timings, cov_s, opt)
     result.snooping = lev.as_dict() if lev is not None else {}
+    if model.inner:
+        _to_inner(model, state, x0, result, opt)
     return result
+
+
+def _to_inner(model: _Model, state: _State, x_ref: np.ndarray, result: BundleResult, opt: BundleOptions) -> None:
+    """The free network's results in the inner datum (``datum.to_inner``), in place."""
+    from . import datum as inner_datum
+
+    new, q, info = inner_datum.to_inner(model, state, x_ref, model.p.scale_distance)
+    n_p, n_n, n_k = model.n_p, model.n_n, model.n_k
+    nz = 6 * n_p + n_k
+    s2 = result.sigma0**2 if np.isfinite(result.sigma0) else np.nan
+    photo_cov = np.stack([q[6 * i:6 * i + 6, 6 * i:6 * i + 6] for i in range(n_p)]) * s2
+    point_cov = np.stack([q[nz + 3 * j:nz + 3 * j + 3, nz + 3 * j:nz + 3 * j + 3] for j in range(n_n)]) * s2
+    point_cov[~model.point_on] = np.nan
+    result.photo_xyz_m, result.photo_angles_rad = new.c, _wrap(new.ang)
+    result.points_m = np.where(model.point_on[:, None], new.x, np.nan)
+    result.photo_cov, result.point_cov = photo_cov, point_cov
+    result.sigma_photo = np.sqrt(np.einsum("pii->pi", photo_cov))
+    result.sigma_points = np.sqrt(np.einsum("nii->ni", point_cov))
+    for est in result.cameras:
+        idx = np.arange(model.calib.offsets[model.calib.labels.index(est.label)],
+                        model.calib.offsets[model.calib.labels.index(est.label) + 1])
+        est.photo_cov = np.stack([q[6 * i:6 * i + 6][:, 6 * n_p + idx] for i in range(n_p)]) * s2
+    result.warnings = [w for w in result.warnings if " ~ " not in w] + stats.correlation_warnings(
+        photo_cov, point_cov, model.p.photo_ids, model.p.point_ids, model.point_on, opt.correlation_warning)
+    info["datum_points"] = [f"{model.p.point_ids[j]} {'XYZ'[k]}" for j, k in model.datum_points]
+    info["n_points"] = int(model.point_on.sum())
+    result.datum = "inner"
+    result.datum_info = info
 
 
 def _worst(model: _Model, tests: dict, crit: float):

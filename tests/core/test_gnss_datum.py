@@ -58,3 +58,64 @@ def test_network_geometry_tells_vertical_from_convergent():
     assert network_geometry(vertical) == "near-vertical"
     assert network_geometry(convergent) == "convergent"
     assert network_geometry(np.vstack([vertical, convergent])) == "mixed"
+
+
+CAMCAL = ROOT / "tests" / "data" / "camcal"
+
+
+def _camcal(tmp_path: Path, control: str, adjustment: str = "") -> Path:
+    d = tmp_path / f"c{len(list(tmp_path.iterdir()))}"
+    d.mkdir()
+    (d / "image_points.csv").write_bytes((CAMCAL / "image_points.csv").read_bytes())
+    (d / "control.csv").write_text(control)
+    (d / "project.toml").write_text((CAMCAL / "project.toml").read_text() + adjustment)
+    return d / "project.toml"
+
+
+def _xyz(sol) -> tuple[list[str], np.ndarray, np.ndarray]:
+    pts = sorted(sol.points, key=lambda p: p["point"])
+    return ([p["point"] for p in pts], np.array([[p[c] for c in "ENH"] for p in pts]),
+            np.array([[p[f"sigma_{c}"] for c in "ENH"] for p in pts]))
+
+
+def _distances(x: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(x[:, None] - x[None], axis=2)
+
+
+def test_a_free_network_of_camcal_has_the_shape_of_the_controlled_runs(tmp_path):
+    from aerotri_core.pipeline import solve
+    from aerotri_core.project import read_project
+
+    inner = '\n[adjustment]\ndatum = "inner"\nscale_points = ["1001", "1002"]\nscale_distance_m = 1.0\n'
+    free = solve(read_project(_camcal(tmp_path, (CAMCAL / "control.csv").read_text(), inner)))
+    # a minimal control: 7 coordinates fixed (1001 and 1002 XYZ, the height of 1003), distance 1001–1002 = 1 m;
+    # 1004 at ± 1 km only for the start values (3 observations of no weight)
+    minimal = solve(read_project(_camcal(tmp_path, "point,E,N,H,type,sigma_E,sigma_N,sigma_H\n"
+                                                   "1001,0,1,0,FIXED,,,\n1002,1,1,0,FIXED,,,\n"
+                                                   "1003,0,0,0,XYZ,1000,1000,0\n1004,1,0,0,XYZ,1000,1000,1000\n")))
+    full = solve(read_project(CAMCAL / "project.toml"))  # the four corners fixed: 5 constraints more
+    ids, xf, sf = _xyz(free)
+    assert _xyz(minimal)[0] == ids
+    # the same shape and scale as any minimal datum: identical distances and sigma0, redundancy 5 more than
+    # with the four fixed corners
+    np.testing.assert_allclose(_distances(xf), _distances(_xyz(minimal)[1]), rtol=0, atol=1e-8)
+    vtpv = [s.report["sigma0"] ** 2 * s.report["redundancy"] for s in (free, minimal)]
+    assert vtpv[0] == pytest.approx(vtpv[1], rel=1e-7)
+    assert free.report["redundancy"] == minimal.report["redundancy"] - 5 == full.report["redundancy"] - 5
+    # the over-determined control (4 fixed corners) bends the sheet a little: distances within 1 mm of 1 m
+    assert np.abs(_distances(xf) - _distances(_xyz(full)[1])).max() < 1e-3
+    # the inner datum: centred on the points and of minimum trace among the datums
+    assert np.sum(sf**2) < np.sum(_xyz(minimal)[2] ** 2)
+    assert free.report["datum"]["type"] == "inner"
+    assert any("free network" in w and "centroid" in w for w in free.warnings)
+
+
+def test_the_inner_datum_keys_are_checked(tmp_path):
+    from aerotri_core.errors import InputError
+    from aerotri_core.project import read_project
+
+    with pytest.raises(InputError, match="scale_points and scale_distance_m go together"):
+        read_project(_camcal(tmp_path, (CAMCAL / "control.csv").read_text(),
+                             '\n[adjustment]\ndatum = "inner"\nscale_points = ["1001", "1002"]\n'))
+    with pytest.raises(InputError, match='datum must be "control" or "inner"'):
+        read_project(_camcal(tmp_path, (CAMCAL / "control.csv").read_text(), '\n[adjustment]\ndatum = "free"\n'))
