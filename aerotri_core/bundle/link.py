@@ -266,8 +266,7 @@ def run_bundle(project, refined, control, ground, frame, prog):
             "rejections": res.rejections,
             "correlations": [w for w in res.warnings if _is_correlation(w)],
             "cameras": camera_report(project, prob, res, camera_names(project, prob)),
-            "datum": ({"type": "inner", **res.datum_info, "statement": datum_statement(res)} if res.datum == "inner"
-                      else {"type": "control"}),
+
             "blunders": [
                 {"kind": "image", "photo": row["photo"], "point": row["point"],
                  "w": max(abs(row["w_x"]), abs(row["w_y"]))}
@@ -284,4 +283,6 @@ def run_bundle(project, refined, control, ground, frame, prog):
             ],
         },
     )
+    if res.datum == "inner":  # report.json "datum" (with control, the datum is the control's: no entry)
+        stats.bundle["datum"] = {"type": "inner", **res.datum_info, "statement": datum_statement(res)}
     return out, stats, residual_rows

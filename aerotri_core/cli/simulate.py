@@ -33,6 +33,15 @@ VALUE_OPTIONS = [
     ("--crs", "crs", str, "project CRS: auto (the WGS84 UTM zone of the area) or any CRS pyproj reads"),
     ("--seed", "seed", int, "random seed (default 1)"),
     ("--name", "name", str, "[project] name (default: a generated one)"),
+    ("--focal-error-mm", "focal_error_mm", float, "an unknown camera: true focal length = nominal + this"),
+    ("--principal-point-error-mm", "principal_point_error_mm", float,
+     "an unknown camera: true principal point = nominal + (this, this)"),
+    ("--radial-error-um", "radial_error_um", float,
+     "an unknown camera: a radial k1 r³ of this size at the format edge"),
+    ("--calibrate", "calibrate", str, "[adjustment] calibrate of the project, comma-separated "
+     "(focal_length,principal_point,k1,k2,k3,p1,p2)"),
+    ("--gnss-xy-m", "gnss_xy_m", float, "GNSS camera positions (photos.csv): plan noise and sigma (default 0.05)"),
+    ("--gnss-h-m", "gnss_h_m", float, "GNSS camera positions: height noise and sigma (default 0.10)"),
 ]
 # flag, SimOptions field set to False, help
 OFF_OPTIONS = [
@@ -41,6 +50,10 @@ OFF_OPTIONS = [
     ("--no-affinity", "film_affinity", "no film affinity (film camera)"),
     ("--no-principal-point", "principal_point", "principal point at the centre of the format"),
     ("--same-direction", "alternate_directions", "fly every strip the same way (default: alternating)"),
+]
+# flag, SimOptions field set to True, help
+ON_OPTIONS = [
+    ("--gnss", "gnss", "write GNSS camera positions (photos.csv) with the noise of --gnss-xy-m / --gnss-h-m"),
 ]
 
 
@@ -55,9 +68,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--control", help="control layout: ends_middle | every:K | edges | none (default ends_middle)")
     for flag, dest, text in OFF_OPTIONS:
         p.add_argument(flag, dest=dest, action="store_const", const=False, help=text)
+    for flag, dest, text in ON_OPTIONS:
+        p.add_argument(flag, dest=dest, action="store_const", const=True, help=text)
     p.add_argument("--evaluate", action="store_true",
                    help="also solve it with the strip method and the bundle and report the accuracy "
                         "against the truth (accuracy.json): what a flight plan will give")
+    p.add_argument("--draws", type=int, default=20,
+                   help="with --evaluate: the number of noise draws of the same scene to average (default 20; "
+                        "1: the written draw only)")
 
 
 def options_from_args(args: argparse.Namespace):
@@ -65,7 +83,8 @@ def options_from_args(args: argparse.Namespace):
     from ..simulation.simulate import SAMPLE, SimOptions
 
     given = {dest: getattr(args, dest) for dest in
-             [d for _, d, _, _ in VALUE_OPTIONS] + ["camera", "control"] + [d for _, d, _ in OFF_OPTIONS]}
+             [d for _, d, _, _ in VALUE_OPTIONS] + ["camera", "control"] + [d for _, d, _ in OFF_OPTIONS]
+             + [d for _, d, _ in ON_OPTIONS]}
     base = SAMPLE if args.preset == "sample" else SimOptions()
     return replace(base, **{k: v for k, v in given.items() if v is not None})
 
@@ -84,7 +103,15 @@ def execute(args: argparse.Namespace) -> int:
     print(f"simulate: {len(res.photo_ids)} photos in {options.n_strips} strip(s), {len(res.point_ids)} points "
           f"({types.count('XYZ')} XYZ, {types.count('CHECK')} CHECK), {res.n_image_points} image points, "
           f"{res.crs} -> {res.out_dir}", file=sys.stderr)
-    if args.evaluate:
+    if args.evaluate and args.draws > 1:
+        from ..simulation.planning import draws_summary_lines, write_draws_evaluation
+
+        if args.draws > 1000:
+            print("error: --draws must be at most 1000", file=sys.stderr)
+            return 2
+        for line in draws_summary_lines(write_draws_evaluation(args.out, options, args.draws)):
+            print(line, file=sys.stderr)
+    elif args.evaluate:
         from ..simulation.planning import summary_lines, write_evaluation
 
         for line in summary_lines(write_evaluation(args.out)):

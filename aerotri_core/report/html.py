@@ -35,7 +35,7 @@ _KNOWN_KEYS = {
     "aerotri_version", "project", "method", "crs", "origin", "sigma0", "sigma0_source", "redundancy",
     "iterations", "counts", "absolute_orientation", "control_points", "check_points",
     "relative_orientation", "interior_orientation", "corrections_max_um", "warnings", "bundle",
-    "timings_s", "polynomial",
+    "timings_s", "polynomial", "cameras", "datum",
 }
 _KNOWN_BUNDLE_KEYS = {
     "cost", "iterations", "total_iterations", "observations", "unknowns", "critical_w",
@@ -85,11 +85,13 @@ def write_html(solution: Solution, path) -> None:
 
 def render(solution: Solution) -> str:
     """The whole report as an HTML document."""
+    from .camera import camera_section  # the camera section (self-calibration, issue 17)
+
     rep = solution.report
     body = [
         _title(solution), _alerts(rep), _summary(solution), _interior(rep), _relative(solution),
         _absolute(solution), _polynomial(rep), _stations(solution), _image_section(solution),
-        _precision(solution), _other(rep), _points_appendix(solution), _footer(rep),
+        _precision(solution), camera_section(solution), _other(rep), _points_appendix(solution), _footer(rep),
     ]
     name = html.escape(str(rep.get("project", solution.name)))
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'

@@ -35,6 +35,7 @@ DECENTERING_P = (2.0e-8, -1.5e-8)  # about 2 µm at the film corner
 DIGITAL_RADIAL_K = (0.0, 6.0e-8, -1.2e-11, 0.0)  # dr = k0 r + k1 r³ + k2 r⁵ + k3 r⁷ (mm)
 RADIAL_RADIUS_MM = np.arange(0.0, 171.0, 10.0)  # beyond the film corner (162.6 mm)
 RADIAL_UM = np.round(0.09 * RADIAL_RADIUS_MM * (1.0 - (RADIAL_RADIUS_MM / 135.0) ** 2), 1)  # +4.7 … −9.0
+CONTROL_XY_M, CONTROL_H_M = 0.02, 0.04  # the control's sigmas in the project ([weights]); a noise draw uses them
 FIDUCIALS_MM = {
     "1": (-113.0, 0.0), "2": (113.0, 0.0), "3": (0.0, 113.0), "4": (0.0, -113.0),
     "5": (-113.0, 113.0), "6": (113.0, 113.0), "7": (113.0, -113.0), "8": (-113.0, -113.0),
@@ -535,8 +536,15 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
     strip_names = [f"S{s + 1}" for s in photo_strip]
     _write_csv(out / "image_points.csv", ["photo", "point", "x", "y"],
                [[photo_ids[i], point_ids[p], *v] for i, p, v in zip(obs_photo, obs_point, xy)], im_dec)
+    given = pts_enh.copy()
+    if o.noise_seed is not None:  # a noise draw: the control measured with its sigmas too ([weights] below)
+        crng = np.random.default_rng([o.noise_seed, 89])
+        given = given + crng.standard_normal(given.shape) * [CONTROL_XY_M, CONTROL_XY_M, CONTROL_H_M]
+        for pid, typ in control_types.items():
+            if typ == "CHECK":
+                given[int(pid) - 1] = pts_enh[int(pid) - 1]
     _write_csv(out / "control.csv", ["point", "E", "N", "H", "type"],
-               [[pid, *pts_enh[int(pid) - 1], typ] for pid, typ in
+               [[pid, *given[int(pid) - 1], typ] for pid, typ in
                 sorted(control_types.items(), key=lambda kv: int(kv[0]))], 9)
     _write_csv(out / "truth_points.csv", ["point", "E", "N", "H"],
                [[pid, *pts_enh[j]] for j, pid in enumerate(point_ids)], 9)
@@ -645,8 +653,8 @@ def _project_toml(o: SimOptions, crs_text, camera_toml, photo_ids, photo_strip, 
         lines += [f"photos = [{photos}]", f"flying_height_m = {round(float(cam_h_m), 6)!r}",
                   f"ground_height_m = {float(o.ground_height_m)!r}", ""]
     lines += ["[corrections]", f"refraction = {str(o.refraction).lower()}", "earth_curvature = true", "",
-              "[weights]", f"image_um = {float(max(o.noise_um, 1.0))!r}", "control_xy_m = 0.02",
-              "control_h_m = 0.04", ""]
+              "[weights]", f"image_um = {float(max(o.noise_um, 1.0))!r}", f"control_xy_m = {CONTROL_XY_M!r}",
+              f"control_h_m = {CONTROL_H_M!r}", ""]
     if o.calibrate:
         lines += ["[adjustment]", f"calibrate = {json.dumps(_calibrate_list(o))}", ""]
     return "\n".join(lines)

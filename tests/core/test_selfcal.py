@@ -300,3 +300,13 @@ def test_k1_cannot_be_calibrated_on_a_table(tmp_path):
     (d / "project.toml").write_text(text)
     with pytest.raises(InputError, match="radial distortion as a table"):
         read_project(d / "project.toml")
+
+
+def test_the_html_report_shows_the_estimated_camera(camcal_selfcal):
+    text = (camcal_selfcal / "report.html").read_text()
+    section = text[text.index('<section id="camera">'):]
+    section = section[:section.index("</section>")]
+    assert "estimated (self-calibration)" in section
+    assert 'data-key="cameras.0.parameters.0.sigma"' in section
+    assert 'data-key="cameras.0.correlations.matrix.4.5"' in section  # k2 ~ k3
+    assert "Radial distortion of camera default" in section and "data:image/png;base64," in section
