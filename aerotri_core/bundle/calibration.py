@@ -198,11 +198,11 @@ def camera_warnings(estimates, photo_sigma: np.ndarray, limit: float = 0.95, eo_
                                f"{int(round(share[e] * photos.size))} of its {photos.size} photos "
                                f"(up to {strong[e]:.2f}){extra or '; fix it or add control'}")
         for q, name in enumerate(names):
-            if name.startswith(("k", "p")) and sig[q] > abs(val[q]):
+            if name in ("k1", "k2", "k3", "p1", "p2") and sig[q] > abs(val[q]):
                 out.append(f"camera {est.label}: {name} = {val[q]:.4g} ± {sig[q]:.2g} is not significant "
                            "(sigma larger than the value): the block does not determine it; leave it out of "
                            "[adjustment] calibrate")
-            elif not name.startswith(("k", "p", "principal")) and sig[q] > abs(val[q]):
+            elif name == "focal_length_mm" and sig[q] > abs(val[q]):
                 out.append(f"camera {est.label}: {name} is not determined (sigma {sig[q]:.3g} > value); fix it")
     return out
 

@@ -25,10 +25,10 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
+from ..errors import SolutionError
 from ..geometry import rotation
 from ..geometry.collinearity import collinearity
 from .problem import BundleProblem, BundleStart
-from ..errors import SolutionError
 from .statistics import block_sum
 
 MIN_POINTS = 4

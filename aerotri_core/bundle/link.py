@@ -14,16 +14,16 @@ import math
 
 import numpy as np
 
-from . import initial
+from ..errors import InputError, SolutionError
 from ..geometry import rotation
 from ..imaging.forward import BlockImageModel, image_model
 from ..imaging.refine import measurement_unit_mm
+from ..records import Adjustment, Ground
+from . import initial
 from .calibration import camera_report
 from .problem import BundleOptions, BundleProblem, BundleStart, CameraUnknowns
 from .robust import adjust_robust
 from .solver import adjust
-from ..errors import InputError, SolutionError
-from ..records import Adjustment, Ground
 
 
 def problem_from(project, refined, control, frame) -> BundleProblem:

@@ -20,10 +20,11 @@ UNITS = {"focal_length_mm": "mm", "principal_point_x_mm": "mm", "principal_point
          "k1": "mm⁻²", "k2": "mm⁻⁴", "k3": "mm⁻⁶", "p1": "mm⁻¹", "p2": "mm⁻¹"}
 
 
-def camera_section(sol: Solution) -> str:
-    """The "Camera" section (empty when the report has no cameras)."""
-    from .html import _figure, _n, _note, _section, _table
-
+def camera_section(sol: Solution, kit) -> str:
+    """The "Camera" section (empty when the report has no cameras). ``kit`` holds the report's
+    own cell and block helpers (``_n``, ``_table``, ``_section``, ``_note``, ``_figure`` of
+    ``report.html``), so that the sections look alike without importing each other."""
+    _figure, _n, _note, _section, _table = kit._figure, kit._n, kit._note, kit._section, kit._table
     rep = sol.report
     cams = rep.get("cameras") or []
     out = []

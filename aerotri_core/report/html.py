@@ -19,12 +19,14 @@ import html
 import io
 import json
 import math
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..solution import Solution
+from .camera import camera_section
 
 _MISSING = object()
 _MAX_PANELS = 60
@@ -85,13 +87,13 @@ def write_html(solution: Solution, path) -> None:
 
 def render(solution: Solution) -> str:
     """The whole report as an HTML document."""
-    from .camera import camera_section  # the camera section (self-calibration, issue 17)
 
     rep = solution.report
     body = [
         _title(solution), _alerts(rep), _summary(solution), _interior(rep), _relative(solution),
         _absolute(solution), _polynomial(rep), _stations(solution), _image_section(solution),
-        _precision(solution), camera_section(solution), _other(rep), _points_appendix(solution), _footer(rep),
+        _precision(solution), camera_section(solution, sys.modules[__name__]), _other(rep),
+        _points_appendix(solution), _footer(rep),
     ]
     name = html.escape(str(rep.get("project", solution.name)))
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'

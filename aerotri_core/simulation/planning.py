@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import AerotriError
 from ..atomic import write_text_files
+from ..errors import AerotriError
 
 
 def _truth(path: Path, key: str) -> dict[str, dict]:
