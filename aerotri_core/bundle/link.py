@@ -14,15 +14,16 @@ import math
 
 import numpy as np
 
-from . import initial
+from ..errors import InputError, SolutionError
 from ..geometry import rotation
 from ..imaging.forward import BlockImageModel, image_model
 from ..imaging.refine import measurement_unit_mm
-from .problem import BundleOptions, BundleProblem, BundleStart
+from ..records import Adjustment, Ground
+from . import initial
+from .calibration import camera_report
+from .problem import BundleOptions, BundleProblem, BundleStart, CameraUnknowns
 from .robust import adjust_robust
 from .solver import adjust
-from ..errors import SolutionError
-from ..records import Adjustment, Ground
 
 
 def problem_from(project, refined, control, frame) -> BundleProblem:
@@ -59,7 +60,33 @@ def problem_from(project, refined, control, frame) -> BundleProblem:
     )
     _add_gnss_imu(prob, project, frame)
     _add_image_model(prob, project, refined, rows)
+    _add_calibration(prob, project)
     return prob, rows
+
+
+def camera_names(project, prob: BundleProblem) -> list[str]:
+    """The project's name (its key in ``project.cameras``) of each camera of the image model."""
+    by_id = {id(c): name for name, c in project.cameras.items()}
+    return [by_id.get(id(c), c.name) for c in prob.image_model.cameras]
+
+
+def _add_calibration(prob: BundleProblem, project) -> None:
+    """[adjustment] calibrate: the camera parameters the bundle estimates, with their priors."""
+    wanted = project.options.calibrate
+    if not wanted:
+        return
+    names = camera_names(project, prob)
+    cam, params, sigmas, labels = [], [], [], []
+    for ci, name in enumerate(names):
+        if name not in wanted:
+            continue
+        camera = prob.image_model.cameras[ci]
+        cam.append(ci)
+        params.append(tuple(wanted[name]))
+        sigmas.append(np.array([camera.calibration_sigma.get(n, np.inf) for n in wanted[name]]))
+        labels.append(name)
+    if cam:
+        prob.calibration = CameraUnknowns(cam, params, sigmas, labels)
 
 
 def _add_image_model(prob: BundleProblem, project, refined, rows: np.ndarray) -> None:
@@ -117,12 +144,52 @@ def start_from(prob: BundleProblem, ground, project) -> BundleStart:
     return BundleStart(c, ang, x)
 
 
+def free_network(prob: BundleProblem, project) -> BundleProblem:
+    """The problem of ``[adjustment] datum = "inner"``: no control and no GNSS positions as
+    observations (they gave the start values only), the scale from ``scale_points``."""
+    import dataclasses
+
+    scale = None
+    if project.options.scale_points is not None:
+        a, b = project.options.scale_points
+        for pid in (a, b):
+            if pid not in prob.point_ids:
+                raise InputError(f"[adjustment] scale_points: point {pid!r} is not measured on two photos")
+        scale = (prob.point_ids.index(a), prob.point_ids.index(b), project.options.scale_distance_m)
+    return dataclasses.replace(
+        prob, ctrl_point=np.zeros(0, int), ctrl_xyz_m=np.zeros((0, 3)), ctrl_sigma_m=np.zeros((0, 3)),
+        gnss_photo=None, gnss_xyz_m=None, gnss_sigma_m=None, imu_photo=None, imu_angles_rad=None,
+        imu_sigma_rad=None, datum="inner", scale_distance=scale)
+
+
+def datum_statement(res) -> str:
+    """The sentence the report gives about an inner datum."""
+    info = res.datum_info
+    scale = info.get("scale")
+    how = (f"the scale from the distance {scale['points'][0]}–{scale['points'][1]} = {scale['distance_m']} m"
+           if scale else "the scale that of the start values (arbitrary: give [adjustment] scale_points and "
+           "scale_distance_m)")
+    return (f"free network (datum = \"inner\"): minimum-trace inner constraints over the {info['n_points']} "
+            f"points; coordinates and precisions are relative to their centroid, not to the control "
+            f"(control and GNSS positions gave the start values only); {how}")
+
+
 def _is_correlation(warning: str) -> bool:
     return " ~ " in warning and warning.rsplit(":", 1)[-1].strip().lstrip("-").replace(".", "", 1).isdigit()
 
 
-def summarise_correlations(warnings: list[str]) -> list[str]:
-    """One line for the strong correlations (all are listed in report.json bundle.correlations)."""
+def network_geometry(angles_rad: np.ndarray, limit_deg: float = 10.0) -> str:
+    """"near-vertical" (every camera axis within ``limit_deg`` of the vertical, looking down),
+    "convergent" (none is) or "mixed"."""
+    from .solver import near_vertical_photos
+
+    near = near_vertical_photos(angles_rad, limit_deg)
+    return "near-vertical" if near.all() else ("convergent" if not near.any() else "mixed")
+
+
+def summarise_correlations(warnings: list[str], geometry: str = "near-vertical") -> list[str]:
+    """One line for the strong correlations (all are listed in report.json bundle.correlations),
+    worded by the network's ``geometry`` (``network_geometry``)."""
     corr = [w for w in warnings if _is_correlation(w)]
     rest = [w for w in warnings if not _is_correlation(w)]
     if not corr:
@@ -134,7 +201,14 @@ def summarise_correlations(warnings: list[str]) -> list[str]:
 
     typical = all(same and pair in ("omega ~ Y", "phi ~ X", "Y ~ omega", "X ~ phi")
                   for pair, same in map(kind, corr))
-    note = (" (omega with Y and phi with X of the same photo: normal for near-vertical photos)" if typical else "")
+    if typical and geometry == "near-vertical":
+        note = " (omega with Y and phi with X of the same photo: normal for near-vertical photos)"
+    elif typical:
+        note = (" (the tilts of a photo with its position across its axis: in a convergent network a sign "
+                "that the photos see their points in too narrow a field; spread the points over the whole "
+                "format or add photos from other directions)")
+    else:
+        note = ""
     return rest + [f"{len(corr)} strong correlations (|r| > 0.95) between parameters{note}; "
                    "listed in report.json under bundle.correlations"]
 
@@ -143,6 +217,8 @@ def run_bundle(project, refined, control, ground, frame, prog):
     """Solve the bundle; return (Ground, statistics, image residual rows)."""
     prob, rows = problem_from(project, refined, control, frame)
     start = start_from(prob, ground, project)
+    if project.options.datum == "inner":
+        prob = free_network(prob, project)
     opts = BundleOptions(max_iterations=project.options.max_iterations,
                          reject_blunders=project.options.reject_blunders, alpha_block=project.options.alpha)
     solve = adjust_robust if project.options.robust else adjust
@@ -178,7 +254,8 @@ def run_bundle(project, refined, control, ground, frame, prog):
     stats = Adjustment(
         sigma0=res.sigma0, redundancy=res.redundancy, iterations=res.iterations,
         sigma0_source="bundle adjustment (a posteriori, unit weight)",
-        warnings=summarise_correlations(res.warnings),
+        warnings=summarise_correlations(res.warnings, network_geometry(res.photo_angles_rad))
+        + ([datum_statement(res)] if res.datum == "inner" else []),
         bundle={
             "cost": res.cost, "iterations": res.iterations, "total_iterations": res.total_iterations,
             "observations": res.n_observations, "unknowns": res.n_unknowns,
@@ -188,13 +265,15 @@ def run_bundle(project, refined, control, ground, frame, prog):
             "variance_components": res.variance_components,
             "rejections": res.rejections,
             "correlations": [w for w in res.warnings if _is_correlation(w)],
+            "cameras": camera_report(project, prob, res, camera_names(project, prob)),
+
             "blunders": [
                 {"kind": "image", "photo": row["photo"], "point": row["point"],
                  "w": max(abs(row["w_x"]), abs(row["w_y"]))}
                 for row in residual_rows if row["blunder"] in ("yes", "rejected")
             ] + [
                 {"kind": "control", "point": ctrl_ids[i], "w": float(np.nanmax(np.abs(res.ctrl_w[i])))}
-                for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), -1).any(axis=1))
+                for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), 3).any(axis=1))
             ],
             "control_residuals": [
                 {"point": ctrl_ids[i], "res_E": float(res.ctrl_residual_m[i, 0]),
@@ -204,4 +283,6 @@ def run_bundle(project, refined, control, ground, frame, prog):
             ],
         },
     )
+    if res.datum == "inner":  # report.json "datum" (with control, the datum is the control's: no entry)
+        stats.bundle["datum"] = {"type": "inner", **res.datum_info, "statement": datum_statement(res)}
     return out, stats, residual_rows

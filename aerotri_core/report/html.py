@@ -15,6 +15,7 @@ from pathlib import Path
 from ..solution import Solution
 from . import sections as s
 from .plots import PlotData, nice_down
+from .camera import camera_section
 from .sections import key_path
 
 __all__ = ["key_path", "nice_down", "render", "write_html"]
@@ -59,7 +60,8 @@ def render(solution: Solution) -> str:
     body = [
         s._title(solution), s._alerts(rep), s._summary(solution), s._interior(rep), s._relative(solution),
         s._absolute(solution, data), s._polynomial(rep), s._stations(solution), s._image_section(solution, data),
-        s._precision(solution, data), s._other(rep), s._points_appendix(solution), s._footer(rep),
+        s._precision(solution, data), camera_section(solution, s), s._other(rep), s._points_appendix(solution),
+        s._footer(rep),
     ]
     name = html.escape(str(rep.get("project", solution.name)))
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'

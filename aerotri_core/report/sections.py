@@ -30,7 +30,7 @@ _KNOWN_KEYS = {
     "aerotri_version", "project", "method", "crs", "origin", "sigma0", "sigma0_source", "redundancy",
     "iterations", "counts", "absolute_orientation", "control_points", "check_points",
     "relative_orientation", "interior_orientation", "corrections_max_um", "warnings", "bundle",
-    "timings_s", "polynomial",
+    "timings_s", "polynomial", "cameras", "datum",
 }
 _KNOWN_BUNDLE_KEYS = {
     "cost", "iterations", "total_iterations", "observations", "unknowns", "critical_w",

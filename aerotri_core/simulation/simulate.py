@@ -35,6 +35,7 @@ DECENTERING_P = (2.0e-8, -1.5e-8)  # about 2 µm at the film corner
 DIGITAL_RADIAL_K = (0.0, 6.0e-8, -1.2e-11, 0.0)  # dr = k0 r + k1 r³ + k2 r⁵ + k3 r⁷ (mm)
 RADIAL_RADIUS_MM = np.arange(0.0, 171.0, 10.0)  # beyond the film corner (162.6 mm)
 RADIAL_UM = np.round(0.09 * RADIAL_RADIUS_MM * (1.0 - (RADIAL_RADIUS_MM / 135.0) ** 2), 1)  # +4.7 … −9.0
+CONTROL_XY_M, CONTROL_H_M = 0.02, 0.04  # the control's sigmas in the project ([weights]); a noise draw uses them
 FIDUCIALS_MM = {
     "1": (-113.0, 0.0), "2": (113.0, 0.0), "3": (0.0, 113.0), "4": (0.0, -113.0),
     "5": (-113.0, 113.0), "6": (113.0, 113.0), "7": (113.0, -113.0), "8": (-113.0, -113.0),
@@ -74,6 +75,16 @@ class SimOptions:
     seed: int = 1
     alternate_directions: bool = True  # blocks: every second strip flown the other way
     name: str = ""  # [project] name; empty: a generated one
+    # an unknown camera: the images are made with the nominal camera changed by these, the
+    # project file gives the nominal one (truth in truth_camera.json)
+    focal_error_mm: float = 0.0  # true focal length = nominal + this
+    principal_point_error_mm: float = 0.0  # true principal point = nominal + (this, this)
+    radial_error_um: float = 0.0  # a radial k1 r³ of this size at the format edge (half the shorter side)
+    calibrate: str = ""  # [adjustment] calibrate of the project: comma-separated, e.g. "focal_length,k1"
+    noise_seed: int | None = None  # the image noise from its own seed (the same scene, another draw)
+    gnss: bool = False  # write GNSS camera positions (photos.csv) with the noise below
+    gnss_xy_m: float = 0.05  # their standard deviation (also their sigma in photos.csv)
+    gnss_h_m: float = 0.10
 
 
 SAMPLE = SimOptions(n_photos=11, overlap=0.60, tilt_deg=1.5, relief_m=60.0, noise_um=3.0,
@@ -192,14 +203,51 @@ def _check(o: SimOptions) -> int:
         raise bad("noise_um, n_check and points_per_model must not be negative")
     if not (-80.0 <= o.lat_deg <= 84.0 or o.crs != "auto"):
         raise bad(f"crs 'auto' (UTM) needs a latitude in [-80, 84], got {o.lat_deg}")
+    for name in ("focal_error_mm", "principal_point_error_mm", "radial_error_um"):
+        if not math.isfinite(getattr(o, name)):
+            raise bad(f"{name} must be a finite number, got {getattr(o, name)!r}")
+    if abs(o.focal_error_mm) >= 0.5 * o.focal_length_mm:
+        raise bad(f"focal_error_mm must be smaller than half the focal length, got {o.focal_error_mm}")
+    if o.calibrate:
+        from ..project.selfcal import CALIBRATE_NAMES
+        unknown = [c for c in _calibrate_list(o) if c not in CALIBRATE_NAMES]
+        if unknown:
+            raise bad(f"calibrate: unknown camera parameter {unknown[0]!r}; known: {', '.join(CALIBRATE_NAMES)}")
+        if o.camera != "digital" and o.distortion and any(c in ("k1", "k2", "k3") for c in _calibrate_list(o)):
+            raise bad("calibrate k1..k3 needs a polynomial radial distortion: use camera digital, or "
+                      "no_distortion (the film and mm cameras give their distortion as a table)")
     if o.control.startswith("every:"):
         k = o.control[6:]
         if not (k.isdigit() and int(k) >= 1):
             raise bad(f"control 'every:K' needs an integer K >= 1, got {o.control!r}")
         return int(k)
-    if o.control not in ("ends_middle", "edges", "none"):
-        raise bad(f"control must be ends_middle, every:K, edges or none, got {o.control!r}")
+    if o.control not in ("ends_middle", "edges", "one", "none"):
+        raise bad(f"control must be ends_middle, every:K, edges, one or none, got {o.control!r}")
+    if o.gnss and not (o.gnss_xy_m > 0 and o.gnss_h_m > 0):
+        raise bad("gnss_xy_m and gnss_h_m must be positive")
     return 0
+
+
+def _calibrate_list(o: SimOptions) -> list[str]:
+    return [c.strip() for c in o.calibrate.split(",") if c.strip()]
+
+
+def radial_error_k1(o: SimOptions) -> float:
+    """k1 (mm⁻²) of the radial error: k1 r³ = radial_error_um at the format edge."""
+    r_edge = 0.5 * min(_format_mm(o))
+    return o.radial_error_um * 1e-3 / r_edge**3
+
+
+def true_camera(o: SimOptions) -> dict:
+    """The camera the images were made with (imaging.forward.CAMERA_PARAMS names; mm)."""
+    pp = np.array(PRINCIPAL_POINT_MM if o.principal_point else (0.0, 0.0)) + o.principal_point_error_mm
+    k = np.array(DIGITAL_RADIAL_K if (o.distortion and o.camera == "digital") else (0.0, 0.0, 0.0, 0.0))
+    k = k + np.array([0.0, radial_error_k1(o), 0.0, 0.0])
+    p = DECENTERING_P if o.distortion else (0.0, 0.0)
+    return {"focal_length_mm": o.focal_length_mm + o.focal_error_mm, "principal_point_x_mm": float(pp[0]),
+            "principal_point_y_mm": float(pp[1]), "k1": float(k[1]), "k2": float(k[2]), "k3": float(k[3]),
+            "p1": float(p[0]), "p2": float(p[1]),
+            "radial_table": bool(o.distortion and o.camera != "digital")}
 
 
 def _format_mm(o: SimOptions) -> tuple[float, float]:
@@ -349,6 +397,12 @@ def _control(o, every_k, strip, kind, station, slot, seen, block_along, block_ac
     elif o.control == "edges":  # both ends of every strip, and every second photo along the outer sides
         side = ((strip == 0) & (slot == -1)) | ((strip == last) & (slot == 1))
         xyz = nadir_outer & (np.isin(station, [0, n - 1]) | (side & (station % 2 == 0)))
+    elif o.control == "one":  # the nadir point nearest the middle of the block
+        xyz = np.zeros_like(seen)
+        cand = np.flatnonzero(seen & (kind == 0))
+        if cand.size:
+            mid_along, mid_across = 0.5 * (n - 1) * base_m, 0.5 * last * spacing_m
+            xyz[cand[np.argmin(np.hypot(block_along[cand] - mid_along, block_across[cand] - mid_across))]] = True
     else:
         xyz = np.zeros_like(seen)
     free = list(np.flatnonzero(seen & ~xyz))
@@ -450,8 +504,9 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
         b = min(n_cam, a + step)
         q = np.einsum("mij,mpj->mpi", r_image_from_ecef[a:b], xyz[None, :, :] - cam_xyz[a:b, None, :])
         with np.errstate(divide="ignore", invalid="ignore"):
-            ideal = -o.focal_length_mm * q[..., :2] / q[..., 2:3]
-        inside = (q[..., 2] < 0) & (np.abs(ideal[..., 0]) <= half_x_mm) & (np.abs(ideal[..., 1]) <= half_y_mm)
+            ideal = -(o.focal_length_mm + o.focal_error_mm) * q[..., :2] / q[..., 2:3]  # the true f
+        shifted = ideal + o.principal_point_error_mm  # on the format: the unknown principal point shift too
+        inside = (q[..., 2] < 0) & (np.abs(shifted[..., 0]) <= half_x_mm) & (np.abs(shifted[..., 1]) <= half_y_mm)
         pp, jj = np.nonzero(inside)
         hit_photo.append(pp + a)
         hit_point.append(jj)
@@ -498,8 +553,15 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
     strip_names = [f"S{s + 1}" for s in photo_strip]
     _write_csv(out / "image_points.csv", ["photo", "point", "x", "y"],
                [[photo_ids[i], point_ids[p], *v] for i, p, v in zip(obs_photo, obs_point, xy)], im_dec)
+    given = pts_enh.copy()
+    if o.noise_seed is not None:  # a noise draw: the control measured with its sigmas too ([weights] below)
+        crng = np.random.default_rng([o.noise_seed, 89])
+        given = given + crng.standard_normal(given.shape) * [CONTROL_XY_M, CONTROL_XY_M, CONTROL_H_M]
+        for pid, typ in control_types.items():
+            if typ == "CHECK":
+                given[int(pid) - 1] = pts_enh[int(pid) - 1]
     _write_csv(out / "control.csv", ["point", "E", "N", "H", "type"],
-               [[pid, *pts_enh[int(pid) - 1], typ] for pid, typ in
+               [[pid, *given[int(pid) - 1], typ] for pid, typ in
                 sorted(control_types.items(), key=lambda kv: int(kv[0]))], 9)
     _write_csv(out / "truth_points.csv", ["point", "E", "N", "H"],
                [[pid, *pts_enh[j]] for j, pid in enumerate(point_ids)], 9)
@@ -510,7 +572,13 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
         fid_path = out / "fiducials.csv"
         _write_csv(fid_path, ["photo", "mark", "x", "y"], fid_rows, im_dec)
     crs_text = ":".join(crs.to_authority()) if crs.to_authority() else o.crs
+    if o.gnss:  # camera positions as a GNSS/INS would give them: the truth plus noise (own seed)
+        grng = np.random.default_rng([o.seed, 97] if o.noise_seed is None else [o.noise_seed, 97])
+        g = cam_enh + grng.standard_normal((n_cam, 3)) * [o.gnss_xy_m, o.gnss_xy_m, o.gnss_h_m]
+        _write_csv(out / "photos.csv", ["photo", "E", "N", "H", "sigma_xy_m", "sigma_h_m"],
+                   [[photo_ids[i], *g[i], float(o.gnss_xy_m), float(o.gnss_h_m)] for i in range(n_cam)], 6)
     _write_text(out / "project.toml", _project_toml(o, crs_text, camera_toml, photo_ids, photo_strip, cam_h_m))
+    _write_text(out / "truth_camera.json", json.dumps(true_camera(o), indent=2) + "\n")
     return SimResult(out, out / "project.toml", out / "image_points.csv", fid_path, out / "control.csv",
                      out / "truth_points.csv", out / "truth_photos.csv", crs_text, point_ids, pts_enh,
                      photo_ids, cam_enh, opk_deg, strip_names, control_types, (lat0, lon0, h0), int(obs_photo.size))
@@ -527,15 +595,24 @@ def _observe(o: SimOptions, xy: np.ndarray, obs_photo: np.ndarray, photo_ids: li
     fid_random = rng.uniform(-1, 1, (len(FIDUCIALS_MM), 2))
     noise = rng.standard_normal((obs_photo.size, 2)) * o.noise_um * 1e-3
     fid_noise = rng.standard_normal((n_cam, len(FIDUCIALS_MM), 2)) * 0.5 * o.noise_um * 1e-3
+    if o.noise_seed is not None:  # the same scene, another draw of the noise
+        nrng = np.random.default_rng(o.noise_seed)
+        noise = nrng.standard_normal((obs_photo.size, 2)) * o.noise_um * 1e-3
+        fid_noise = nrng.standard_normal((n_cam, len(FIDUCIALS_MM), 2)) * 0.5 * o.noise_um * 1e-3
     k_refr = refraction_k(cam_h_m / 1000.0, o.ground_height_m / 1000.0)
+    f_true = o.focal_length_mm + o.focal_error_mm
     if o.refraction:
-        xy = add_refraction(xy, o.focal_length_mm, k_refr)
+        xy = add_refraction(xy, f_true, k_refr)
     camera_toml = [f"focal_length_mm = {float(o.focal_length_mm)!r}"]
     pp = np.array(PRINCIPAL_POINT_MM if o.principal_point else (0.0, 0.0))
     camera_toml.append(f"principal_point_mm = {pp.tolist()!r}")
+    dk1 = radial_error_k1(o)  # an unknown radial term k1 r³ (at the ideal position, as the lens model)
+    if dk1 and not (o.distortion and o.camera == "digital"):
+        xy = add_distortion(xy, k=(0.0, dk1, 0.0, 0.0))
+    pp = pp + o.principal_point_error_mm  # the true principal point
     if o.distortion:
         if o.camera == "digital":
-            xy = add_distortion(xy, k=DIGITAL_RADIAL_K, p=DECENTERING_P)
+            xy = add_distortion(xy, k=np.add(DIGITAL_RADIAL_K, (0.0, dk1, 0.0, 0.0)), p=DECENTERING_P)
             camera_toml.append(f"radial_distortion_k = {list(DIGITAL_RADIAL_K)!r}")
         else:
             xy = add_distortion(xy, RADIAL_RADIUS_MM, RADIAL_UM, p=DECENTERING_P)
@@ -584,6 +661,8 @@ def _project_toml(o: SimOptions, crs_text, camera_toml, photo_ids, photo_strip, 
              "[camera]", *camera_toml, "", "[measurements]", 'image_points = "image_points.csv"']
     if o.camera == "film":
         lines.append('fiducial_marks = "fiducials.csv"')
+    if o.gnss:
+        lines.append('photos = "photos.csv"')
     lines += ["", "[control]", 'file = "control.csv"', ""]
     for k in range(n_strips):
         photos = ", ".join(s(p) for p, st in zip(photo_ids, photo_strip) if st == k)
@@ -591,8 +670,10 @@ def _project_toml(o: SimOptions, crs_text, camera_toml, photo_ids, photo_strip, 
         lines += [f"photos = [{photos}]", f"flying_height_m = {round(float(cam_h_m), 6)!r}",
                   f"ground_height_m = {float(o.ground_height_m)!r}", ""]
     lines += ["[corrections]", f"refraction = {str(o.refraction).lower()}", "earth_curvature = true", "",
-              "[weights]", f"image_um = {float(max(o.noise_um, 1.0))!r}", "control_xy_m = 0.02",
-              "control_h_m = 0.04", ""]
+              "[weights]", f"image_um = {float(max(o.noise_um, 1.0))!r}", f"control_xy_m = {CONTROL_XY_M!r}",
+              f"control_h_m = {CONTROL_H_M!r}", ""]
+    if o.calibrate:
+        lines += ["[adjustment]", f"calibrate = {json.dumps(_calibrate_list(o))}", ""]
     return "\n".join(lines)
 
 
