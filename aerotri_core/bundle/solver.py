@@ -46,8 +46,18 @@ from ..geometry import rotation
 from ..geometry.collinearity import collinearity
 from . import calibration, snooping
 from . import statistics as stats
-from .problem import (_EYE3, MAX_LISTED, PHOTO_PARAMS, POINT_PARAMS, BundleOptions, BundleProblem, BundleResult,
-                      BundleStart, CameraEstimate, _float_array)
+from .problem import (
+    _EYE3,
+    MAX_LISTED,
+    PHOTO_PARAMS,
+    POINT_PARAMS,
+    BundleOptions,
+    BundleProblem,
+    BundleResult,
+    BundleStart,
+    CameraEstimate,
+    _float_array,
+)
 
 try:  # optional, faster; SuperLU is used when it is missing or fails
     from sksparse.cholmod import cholesky as _cholmod_cholesky  # type: ignore

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import rotation
 from ..errors import SolutionError
+from ..geometry import rotation
 
 EPSILON_RAD = 1e-12
 MAX_ITERATIONS = 50

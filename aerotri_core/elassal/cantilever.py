@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import relative
-from ..geometry import rotation
 from ..errors import Cancelled, SolutionError
+from ..geometry import rotation
+from . import relative
 from .intersect import midpoints
 
 

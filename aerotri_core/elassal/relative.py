@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import rotation
 from ..errors import SolutionError
+from ..geometry import rotation
 
 EPSILON_RAD = 1e-10  # ε of the paper: corrections to κ'', φ'', ω'' below this stop the iteration
 MAX_ITERATIONS = 30

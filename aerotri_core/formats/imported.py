@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
 from ..atomic import write_text_files
+from ..errors import InputError
 from ..project.toml_writer import dumps
 from .text import NAN
 

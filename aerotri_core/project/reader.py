@@ -15,8 +15,21 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .model import (IO_MODELS, Camera, CameraKind, Control, ControlType, FiducialMarks, ImagePoints, Options,
-                    PhotoInfo, Project, Strip, Weights, group_rows)
+from .model import (
+    IO_MODELS,
+    Camera,
+    CameraKind,
+    Control,
+    ControlType,
+    FiducialMarks,
+    ImagePoints,
+    Options,
+    PhotoInfo,
+    Project,
+    Strip,
+    Weights,
+    group_rows,
+)
 from .schema import check_keys
 from .selfcal import read_calibrate, read_calibration_sigma, read_datum
 from .tables import Table, _Numbers, check_id, read_table

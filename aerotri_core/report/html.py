@@ -14,8 +14,8 @@ from pathlib import Path
 
 from ..solution import Solution
 from . import sections as s
-from .plots import PlotData, nice_down
 from .camera import camera_section
+from .plots import PlotData, nice_down
 from .sections import key_path
 
 __all__ = ["key_path", "nice_down", "render", "write_html"]

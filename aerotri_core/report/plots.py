@@ -261,7 +261,8 @@ def _plot_points(ax, d: PlotData, label_ids: bool = True, tie_size: float = 7, s
         k = _every(len(tie), MAX_DOTS)
         shown = tie[::k]
         drawn = f"; {len(shown)} drawn" if k > 1 else ""
-        ax.scatter(d.pt_en[shown, 0], d.pt_en[shown, 1], s=tie_size, color=colours.POINT_STYLES["TIE"].fill, linewidths=0, zorder=3,
+        ax.scatter(d.pt_en[shown, 0], d.pt_en[shown, 1], s=tie_size, color=colours.POINT_STYLES["TIE"].fill,
+                   linewidths=0, zorder=3,
                    label=f"tie points ({len(tie)}{drawn})", rasterized=len(shown) > 2000)
     for typ, style in _CONTROL_STYLE.items():
         idx = np.flatnonzero(d.pt_type == typ)

@@ -10,12 +10,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from aerotri_core.bundle import initial, statistics
 from aerotri_core.bundle import solver as bundle
-from aerotri_core.bundle import initial
-from aerotri_core.geometry import rotation
-from aerotri_core.bundle import statistics
 from aerotri_core.bundle.solver import BundleOptions, BundleProblem, BundleStart, adjust
 from aerotri_core.errors import Cancelled, SolutionError
+from aerotri_core.geometry import rotation
 
 SXB = Path(__file__).resolve().parents[1] / "data" / "sxb"
 

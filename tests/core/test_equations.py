@@ -3,11 +3,10 @@
 import numpy as np
 import pytest
 
-from aerotri_core.elassal import absolute
-from aerotri_core.elassal import relative
-from aerotri_core.geometry import rotation
-from aerotri_core.errors import SolutionError
+from aerotri_core.elassal import absolute, relative
 from aerotri_core.elassal.intersect import midpoints
+from aerotri_core.errors import SolutionError
+from aerotri_core.geometry import rotation
 
 RNG = np.random.default_rng(20261213)
 

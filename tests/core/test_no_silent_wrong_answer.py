@@ -18,14 +18,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aerotri_core import run
+from aerotri_core import atomic, run
 from aerotri_core.bundle import snooping
 from aerotri_core.cli import main
 from aerotri_core.elassal import cantilever
 from aerotri_core.errors import InputError
 from aerotri_core.geometry import rotation
 from aerotri_core.project import read_project
-from aerotri_core import atomic
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "resources" / "sample"

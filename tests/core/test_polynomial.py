@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from aerotri_core import pipeline as pl
+from aerotri_core.elassal.polynomial import PolyControl, StripPoints, adjust, adjust_ground, control_from, report
 from aerotri_core.errors import SolutionError
 from aerotri_core.geometry.frames import LocalFrame, project_origin
-from aerotri_core.elassal.polynomial import PolyControl, StripPoints, adjust, adjust_ground, control_from, report
-from aerotri_core.project import read_project
 from aerotri_core.imaging.refine import refine
+from aerotri_core.project import read_project
 from aerotri_core.simulation.simulate import SimOptions, simulate
 
 SCALE_M = 5000.0  # the synthetic deformations are polynomials in (x + i y) / SCALE_M

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from aerotri_core.imaging import refine
 from aerotri_core.errors import InputError
+from aerotri_core.imaging import refine
 from aerotri_core.project import Camera, CameraKind
 
 RNG = np.random.default_rng(7)

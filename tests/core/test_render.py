@@ -15,6 +15,7 @@ import pytest
 pytest.importorskip("osgeo.gdal")
 
 from aerotri_core import run  # noqa: E402
+from aerotri_core.cli import main as cli_main  # noqa: E402
 from aerotri_core.errors import InputError  # noqa: E402
 from aerotri_core.geometry.collinearity import collinearity  # noqa: E402
 from aerotri_core.geometry.frames import LocalFrame, project_origin  # noqa: E402
@@ -28,7 +29,6 @@ from aerotri_core.simulation.render import (  # noqa: E402
     render,
     simulate_rendered,
 )
-from aerotri_core.cli import main as cli_main  # noqa: E402
 from aerotri_core.simulation.simulate import SimOptions, simulate  # noqa: E402
 
 ORIENT = ("0", "90", "180m", "270", "0m", "90m")

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from aerotri_core import run, write_outputs
-from aerotri_core.results.output import _clean
 from aerotri_core.report.html import key_path, render, write_html
+from aerotri_core.results.output import _clean
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "resources" / "sample" / "project.toml"
