@@ -1,0 +1,200 @@
+"""The part of a project that measuring needs — before there are any measurements.
+
+``read_project`` checks a project whose tables are complete; a project of fresh scans has no
+fiducial table and no image points yet. ``read_scan_project`` reads the same project file
+(with the same section readers, so the same rules and messages) but only cameras, strips, the
+photos file's cameras, ``[photos] images`` and the table paths; the tables are read when they
+exist (``existing_fiducials``, ``existing_image_points``).
+
+``PhotoFrame`` is the scan px ⇄ fiducial mm mapping of one photo: the interior orientation
+fitted to the fiducial table (film) or the pixel grid (digital), through
+``imaging.forward.ImageModel`` (the one place that knows it).
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..imaging.forward import ImageModel
+from ..imaging.refine import fit_interior
+from ..project import Camera, CameraKind, Strip
+from ..project.reader import _read_camera, _read_strip, _Section  # the project file's own section readers
+from ..project.tables import read_table
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+@dataclass
+class ScanProject:
+    """Cameras, strips and scans of a project file; table paths (they may not exist yet)."""
+
+    path: Path
+    cameras: dict[str, Camera]
+    photo_camera: dict[str, str]
+    strips: list[Strip]
+    images: str
+    image_points_path: Path
+    fiducials_path: Path | None
+    control_path: Path | None
+    photo_enh: dict[str, np.ndarray] = field(default_factory=dict)  # GNSS positions from the photos file
+
+    @property
+    def photos(self) -> list[str]:
+        return [p for s in self.strips for p in s.photos]
+
+    def camera_of(self, photo: str) -> Camera:
+        return self.cameras[self.photo_camera[photo]]
+
+    def image_path(self, photo: str) -> Path:
+        if not self.images:
+            raise InputError(f"{self.path.name}: [photos] images is not given; the scans of the photos are needed "
+                             '(e.g. images = "scans/{photo}.tif")')
+        return self.path.parent / self.images.replace("{photo}", photo)
+
+
+def read_scan_project(path) -> ScanProject:
+    """Read the project file for measuring (see the module docstring)."""
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
+    except FileNotFoundError:
+        raise InputError(f"project file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"project file {path} cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path.name}: not valid TOML: {exc}") from None
+    file, base = path.name, path.parent
+    cameras: dict[str, Camera] = {}
+    if "camera" in doc:
+        cameras["default"] = _read_camera(_Section(doc["camera"], "camera", file))
+    for cname, cdata in doc.get("cameras", {}).items():
+        cameras[str(cname)] = _read_camera(_Section(cdata, f"cameras.{cname}", file))
+    if not cameras:
+        raise InputError(f"{file}: no [camera] table; the camera's focal_length_mm at least is needed")
+    if "strip" in doc:
+        strips = [_read_strip(_Section(doc["strip"], "strip", file), "strip")]
+    elif isinstance(doc.get("strips"), list):
+        strips = [_read_strip(_Section(s, f"strips #{i + 1}", file), f"S{i + 1}") for i, s in enumerate(doc["strips"])]
+    else:
+        raise InputError(f"{file}: no [strip] or [[strips]]: the photos in flight order are needed")
+    meas = _Section(doc.get("measurements", {}), "measurements", file)
+    photo_camera: dict[str, str] = {}
+    photo_enh: dict[str, np.ndarray] = {}
+    if meas.has("photos") and (base / meas.text("photos")).is_file():
+        t = read_table(base / meas.text("photos"), ["photo"], "photos")
+        for i, row in enumerate(t.rows):
+            p = t.text(i, "photo")
+            if row.get("camera"):
+                if row["camera"] not in cameras:
+                    raise InputError(f"{t.where(i)}: camera {row['camera']!r} is not defined")
+                photo_camera[p] = row["camera"]
+            if all(row.get(c, "") != "" for c in ("E", "N", "H")):
+                photo_enh[p] = np.array([t.number(i, c) for c in ("E", "N", "H")])
+    for p in (p for s in strips for p in s.photos):
+        if p not in photo_camera:
+            if len(cameras) > 1:
+                raise InputError(f"{file}: photo {p!r} has no camera; with several cameras a photos file is needed")
+            photo_camera[p] = next(iter(cameras))
+    film = any(c.kind == CameraKind.FILM for c in cameras.values())
+    fid = base / meas.text("fiducial_marks") if film else None
+    ctrl = _Section(doc.get("control", {}), "control", file)
+    return ScanProject(
+        path=path, cameras=cameras, photo_camera=photo_camera, strips=strips,
+        images=_Section(doc.get("photos", {}), "photos", file).text("images", ""),
+        image_points_path=base / meas.text("image_points"), fiducials_path=fid,
+        control_path=base / ctrl.text("file") if ctrl.has("file") else None, photo_enh=photo_enh)
+
+
+def existing_fiducials(project: ScanProject) -> dict[str, dict[str, np.ndarray]]:
+    """The fiducial table as {photo: {mark: (x, y)}}; empty when the file does not exist."""
+    path = project.fiducials_path
+    if path is None or not path.is_file():
+        return {}
+    t = read_table(path, ["photo", "mark", "x", "y"], "fiducial marks")
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for i in range(len(t.rows)):
+        out.setdefault(t.text(i, "photo"), {})[t.text(i, "mark")] = np.array([t.number(i, "x"), t.number(i, "y")])
+    return out
+
+
+@dataclass
+class ImagePointRows:
+    """The image-point table as rows (kept as the user wrote them, extra columns included)."""
+
+    columns: list[str]
+    rows: list[dict[str, str]]
+
+
+def existing_image_points(path: Path) -> ImagePointRows:
+    """The image-point table (empty when the file does not exist)."""
+    if not Path(path).is_file():
+        return ImagePointRows(["photo", "point", "x", "y"], [])
+    t = read_table(path, ["photo", "point", "x", "y"], "image points")
+    for i in range(len(t.rows)):
+        t.number(i, "x")
+        t.number(i, "y")
+    return ImagePointRows(t.columns, t.rows)
+
+
+@dataclass
+class PhotoFrame:
+    """Scan px ⇄ fiducial (film) or sensor (digital) mm of one photo."""
+
+    photo: str
+    model: ImageModel
+
+    def mm_from_px(self, xy_px: np.ndarray) -> np.ndarray:
+        return self.model.fiducial_mm_from_measured(np.asarray(xy_px, float).reshape(-1, 2))
+
+    def px_from_mm(self, xy_mm: np.ndarray) -> np.ndarray:
+        return self.model.measured_from_fiducial_mm(np.asarray(xy_mm, float).reshape(-1, 2))
+
+    def linear_mm_per_px(self, at_px: np.ndarray | None = None) -> np.ndarray:
+        """The 2×2 Jacobian d mm / d px (at ``at_px``, default the scan's centre)."""
+        p = np.zeros(2) if at_px is None else np.asarray(at_px, float)
+        if at_px is None:
+            p = self.px_from_mm(np.zeros((1, 2)))[0]
+        h = 1.0
+        base = self.mm_from_px(p[None])[0]
+        jx = self.mm_from_px((p + [h, 0.0])[None])[0] - base
+        jy = self.mm_from_px((p + [0.0, h])[None])[0] - base
+        return np.column_stack([jx, jy]) / h
+
+
+def photo_frame(project: ScanProject, photo: str, fiducials: dict[str, dict[str, np.ndarray]] | None) -> PhotoFrame:
+    """The scan ⇄ mm mapping of a photo (film: the IO fitted to its marks in ``fiducials``)."""
+    cam = project.camera_of(photo)
+    io = None
+    if cam.kind == CameraKind.FILM:
+        marks = (fiducials or {}).get(photo, {})
+        names = [m for m in cam.fiducials_mm if m in marks]
+        if len(names) < 3:
+            where = project.fiducials_path.name if project.fiducials_path else "the fiducial table"
+            raise InputError(f"photo {photo!r}: {len(names)} fiducial mark(s) in {where}; measure the fiducials "
+                             "first (aerotri measure fiducials)")
+        io = fit_interior(np.array([marks[m] for m in names]), np.array([cam.fiducials_mm[m] for m in names]),
+                          cam.interior_orientation, photo, names)
+    elif cam.kind == CameraKind.PHOTO_MM:
+        raise InputError(f"photo {photo!r}: camera {cam.name!r} has photo coordinates in mm, not scans to measure")
+    return PhotoFrame(photo, ImageModel(photo=photo, camera=cam, io=io, refraction_k=0.0, curvature_c=0.0))
+
+
+def write_csv_text(columns: list[str], rows: list[list]) -> str:
+    """CSV text (LF line ends) of a header and rows; floats with 4 decimals (1/10 000 px)."""
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([f"{v:.4f}" if isinstance(v, (float, np.floating)) else v for v in r])
+    return buf.getvalue()
