@@ -51,7 +51,7 @@ from ..raster import RasterReader, open_raster
 from ..results.output import write_text_files
 from .correlate import Window, lsm, ncc_search, peaks
 from .matching_backend import Backend, get_backend
-from .overview import aligned_overview, phase_correlation
+from .overview import aligned_overview, overlap_shift
 from .scans import PhotoFrame, ScanProject, read_scan_project, write_csv_text
 from .templates import ORIENTATIONS, STYLES, Template, builtin_template, film_to_scan_linear, template_from_image
 
@@ -430,7 +430,7 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
                         io = _fit(photo, cam, marks, np.array([[p[0], p[1]] for p in pts]))
                         ov = aligned_overview(reader, _frame_of(photo, cam, io), _half_extent(cam),
                                               prev_ov.mm_per_px)
-                        scores.append(phase_correlation(prev_ov.filled(), ov.filled())[2])
+                        scores.append(overlap_shift(prev_ov.data, ov.data)[2])
                     chosen, how = group[int(np.argmax(scores))], "content"
             pts = fine_of(chosen) if chosen is not best else refined
             px = np.array([[p[0], p[1]] for p in pts])

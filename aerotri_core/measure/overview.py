@@ -65,6 +65,47 @@ def aligned_overview(reader: RasterReader, frame: PhotoFrame, half_extent_mm: tu
     return AlignedOverview(frame.photo, out, x0, y0, mm_per_px)
 
 
+def _block_mean(a: np.ndarray, k: int) -> np.ndarray:
+    h, w = (a.shape[0] // k) * k, (a.shape[1] // k) * k
+    return a[:h, :w].reshape(h // k, k, w // k, k).mean(axis=(1, 3))
+
+
+def overlap_shift(a: np.ndarray, b: np.ndarray, side_px: int = 192, min_overlap: float = 0.12
+                  ) -> tuple[float, float, float]:
+    """The shift (dx, dy) in px of ``a``'s pixels with b(x + d) ≈ a(x), and the NCC over the
+    overlap at that shift: masked normalised cross-correlation for every shift at once by FFTs
+    (Padfield 2012, "Masked object registration in the Fourier domain", IEEE TIP 21(5)),
+    on copies reduced to about ``side_px`` (NaN = no data). Shifts whose overlap is below
+    ``min_overlap`` of the image do not count. Suits photos that overlap in part, by any amount."""
+    k = max(1, int(round(max(a.shape) / side_px)))
+    ma, mb = np.isfinite(a), np.isfinite(b)
+    fa = _block_mean(np.where(ma, a, 0.0), k)
+    fb = _block_mean(np.where(mb, b, 0.0), k)
+    wa = _block_mean(ma.astype(float), k)
+    wb = _block_mean(mb.astype(float), k)
+    ma2, mb2 = wa > 0.99, wb > 0.99
+    fa = np.where(ma2, fa / np.maximum(wa, 1e-9), 0.0)
+    fb = np.where(mb2, fb / np.maximum(wb, 1e-9), 0.0)
+    ma2, mb2 = ma2.astype(float), mb2.astype(float)
+    shape = (fa.shape[0] + fb.shape[0], fa.shape[1] + fb.shape[1])
+
+    def corr(f, g):  # Σ_x f(x) g(x + d) for every d (wrapped into the padded array)
+        return np.real(np.fft.ifft2(np.conj(np.fft.fft2(f, shape)) * np.fft.fft2(g, shape)))
+
+    n = corr(ma2, mb2)
+    sa, sb = corr(fa * ma2, mb2), corr(ma2, fb * mb2)
+    sab = corr(fa * ma2, fb * mb2)
+    saa, sbb = corr(fa * fa * ma2, mb2), corr(ma2, fb * fb * mb2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        num = sab - sa * sb / n
+        den = np.sqrt(np.maximum(saa - sa * sa / n, 0) * np.maximum(sbb - sb * sb / n, 0))
+        ncc = np.where((n >= min_overlap * fa.size) & (den > 0), num / den, -1.0)
+    r, c = np.unravel_index(np.argmax(ncc), ncc.shape)
+    dy = r if r < shape[0] // 2 else r - shape[0]
+    dx = c if c < shape[1] // 2 else c - shape[1]
+    return float(dx * k), float(dy * k), float(ncc[r, c])
+
+
 def phase_correlation(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
     """Shift (dx, dy) px with b(x) ≈ a(x − d), and the peak height of the phase-only correlation
     (Kuglin & Hines 1975) — near 1 for the same scene, near 0 for unrelated images."""
