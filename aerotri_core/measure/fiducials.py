@@ -6,7 +6,7 @@ Per scan (each read by windows of its overviews, never whole):
    calibrated marks ``[camera.fiducials_mm]`` are placed on the scan by the orientation and the
    scan resolution (given, or estimated from the scan size and the extent of the marks), the
    film centred. Each mark gets a search window of ± ``search_mm`` around its place.
-2. **Coarse search.** On the overview level where the mark is about 12 px across, normalised
+2. **Coarse search.** On the overview level where the mark is about 16 px across, normalised
    cross-correlation of the template (``templates``; drawn at that level's pixel, or the
    user's mark turned to the hypothesis) over the window; the three best peaks above
    ``min_score`` are the candidates. Hypotheses that put marks at the same places share the
@@ -55,7 +55,7 @@ from .overview import aligned_overview, overlap_shift
 from .scans import PhotoFrame, ScanProject, read_scan_project, write_csv_text
 from .templates import ORIENTATIONS, STYLES, Template, builtin_template, film_to_scan_linear, template_from_image
 
-COARSE_MARK_PX = 12.0  # the mark's size on the coarse level
+COARSE_MARK_PX = 16.0  # the mark's size on the coarse level
 FIDUCIAL_COLUMNS = ["photo", "mark", "x", "y", "score", "res_x_um", "res_y_um", "flagged"]
 
 

@@ -157,9 +157,13 @@ class Cv2Backend(Backend):
     def match_descriptors(self, d1: np.ndarray, d2: np.ndarray, ratio: float = 0.8) -> np.ndarray:
         if len(d1) < 2 or len(d2) < 2:
             return np.zeros((0, 2), dtype=int)
-        bf = self.cv2.BFMatcher(self.cv2.NORM_L2)
-        fwd = bf.knnMatch(d1, d2, k=2)
-        back = {m[0].queryIdx: m[0].trainIdx for m in bf.knnMatch(d2, d1, k=1) if m}
+        # FLANN's randomised k-d trees (Muja & Lowe 2009); seeded, so runs repeat
+        self.cv2.setRNGSeed(0)
+        flann = self.cv2.FlannBasedMatcher({"algorithm": 1, "trees": 4}, {"checks": 64})
+        fwd = flann.knnMatch(np.ascontiguousarray(d1, np.float32), np.ascontiguousarray(d2, np.float32), k=2)
+        back = {m[0].queryIdx: m[0].trainIdx
+                for m in flann.knnMatch(np.ascontiguousarray(d2, np.float32), np.ascontiguousarray(d1, np.float32), k=1)
+                if m}
         pairs = [(m[0].queryIdx, m[0].trainIdx) for m in fwd
                  if len(m) == 2 and m[0].distance < ratio * m[1].distance and back.get(m[0].trainIdx) == m[0].queryIdx]
         return np.array(pairs, dtype=int).reshape(-1, 2)

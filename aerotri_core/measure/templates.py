@@ -8,7 +8,7 @@ Built-in styles (the shapes of ``simulation.render``, drawn independently here):
 * ``notch`` — a 60° V of depth ``size_mm / 2`` with its apex at the mark, opening away from the
   format centre (so each mark's template depends on where it lies on the scan).
 
-Templates are drawn anti-aliased (4 × 4 samples per pixel), bright on a dark ground; the
+Templates are drawn anti-aliased (8 × 8 samples per pixel), bright on a dark ground; the
 correlation is by NCC, so only the shape matters, and ``polarity`` ("auto") lets the search
 accept the negative too. A mark taken from a scan (``template_from_scan``) is a square patch
 around the clicked position, re-centred on its point of symmetry (the patch correlated with
@@ -32,7 +32,7 @@ from ..errors import InputError
 
 STYLES = ("cross", "dot", "cross_in_circle", "notch")
 ORIENTATIONS = ("0", "90", "180", "270", "0m", "90m", "180m", "270m")
-SUPERSAMPLE = 4
+SUPERSAMPLE = 8
 
 
 def film_to_scan_linear(orientation: str) -> np.ndarray:
@@ -104,7 +104,7 @@ def builtin_template(style: str, size_mm: float, line_mm: float, pixel_mm: float
     if not (size_mm > 0 and line_mm > 0 and pixel_mm > 0):
         raise InputError("fiducial template: mark size, line width and pixel size must be positive")
     size_px = size_mm / pixel_mm
-    line_px = max(line_mm / pixel_mm, 1.0)
+    line_px = line_mm / pixel_mm  # the true width: the drawing is area-averaged per pixel
     extent = size_px * (0.5 if style != "notch" else 0.5) + line_px
     n = 2 * int(math.ceil(extent + margin_px))
     o = np.asarray(outward_px, float)

@@ -190,7 +190,7 @@ class _FeatureCache:
         img = ov.filled()
         lo, hi = np.nanpercentile(ov.data, [0.5, 99.5]) if np.isfinite(ov.data).any() else (0, 255)
         img = np.clip((img - lo) / max(hi - lo, 1e-6) * 255.0, 0, 255)
-        f = self.backend.features(img, 6000)
+        f = self.backend.features(img, 5000)
         ok = _valid_near(ov, f.xy, 8)
         feats = (f.xy[ok], f.descriptors[ok])
         self._f[photo] = feats
