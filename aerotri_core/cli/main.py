@@ -26,8 +26,7 @@ def _progress_printer(quiet: bool):
 
 
 def _run(args) -> int:
-    from .. import run
-    from .. import write_outputs
+    from .. import run, write_outputs
 
     solution = run(args.project, method=args.method, progress=_progress_printer(args.quiet))
     written = write_outputs(solution, args.out)
@@ -48,8 +47,8 @@ def _run(args) -> int:
 
 
 def _validate(args) -> int:
-    from ..project import read_project
     from ..imaging.refine import refine
+    from ..project import read_project
 
     project = read_project(args.project)
     refine(project)
@@ -67,6 +66,10 @@ def main(argv=None) -> int:
         from ..simulation.simulate import main as simulate_main
 
         return _guard(lambda: simulate_main(argv[1:]))
+    if argv and argv[0] == "measure":
+        from .measure import main as measure_main
+
+        return _guard(lambda: measure_main(argv[1:]))
     if argv and argv[0] == "import":
         from ..formats.importers import main as import_main
 
@@ -85,6 +88,7 @@ def main(argv=None) -> int:
     v = sub.add_parser("validate", help="check a project's inputs; runs nothing")
     v.add_argument("project")
     sub.add_parser("simulate", help="make a synthetic strip or block with its truth (see simulate --help)")
+    sub.add_parser("measure", help="measure fiducials and tie points on the scans (see measure --help)")
     sub.add_parser("import", help="convert other formats into a project (see import --help)")
     sub.add_parser("export", help="write a result in another tool's format (see export --help)")
     args = parser.parse_args(argv)

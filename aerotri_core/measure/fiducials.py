@@ -52,7 +52,7 @@ from ..results.output import write_text_files
 from .correlate import Window, lsm, ncc_search, peaks
 from .matching_backend import Backend, get_backend
 from .overview import aligned_overview, overlap_shift
-from .scans import PhotoFrame, ScanProject, read_scan_project, write_csv_text
+from .scans import PhotoFrame, read_scan_project, write_csv_text
 from .templates import ORIENTATIONS, STYLES, Template, builtin_template, film_to_scan_linear, template_from_image
 
 COARSE_MARK_PX = 16.0  # the mark's size on the coarse level

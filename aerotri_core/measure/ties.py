@@ -53,8 +53,15 @@ from ..results.output import write_text_files
 from .correlate import Window, lsm, ncc_search, warp_patch
 from .matching_backend import Backend, get_backend
 from .overview import AlignedOverview, aligned_overview, overlap_shift
-from .scans import (PhotoFrame, ScanProject, existing_fiducials, existing_image_points, photo_frame,
-                    read_scan_project, write_csv_text)
+from .scans import (
+    PhotoFrame,
+    ScanProject,
+    existing_fiducials,
+    existing_image_points,
+    photo_frame,
+    read_scan_project,
+    write_csv_text,
+)
 
 AUTO = "auto"
 

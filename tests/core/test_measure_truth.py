@@ -56,7 +56,8 @@ class Truth:
             s = scans[p]
             io = None
             if s["a11"] not in ("nan", ""):
-                at = np.array([[float(s[k]) for k in ("a11", "a12", "tx")], [float(s[k]) for k in ("a21", "a22", "ty")]])
+                at = np.array([[float(s[k]) for k in ("a11", "a12", "tx")],
+                               [float(s[k]) for k in ("a21", "a22", "ty")]])
                 io = _io_from_affine(p, at)
             self.models[p] = image_model(self.project, p, io)
             self.size[p] = (int(s["width_px"]), int(s["height_px"]))

@@ -1,0 +1,277 @@
+"""Predict a point measured on one photo onto the other photos, then refine it there (for the comparator).
+
+A person clicks a control point on one scan; the comparator shows where it lies on the other
+photos and measures it there:
+
+* **from the orientation** (a solution folder: ``photos.csv``): the ray of the click
+  (``imaging.forward.ImageModel.ideal_from_measured``, the project's corrections) cut with the
+  terrain — a DEM raster (``dem``) by fixed-point iteration on the height, or a constant
+  ``height_m`` (default: the strip's ``ground_height_m``) — and the ground point projected
+  into every other photo (collinearity, ``measured_from_ideal``);
+* **from the tie-point geometry** (no solution yet): an affine scan px → scan px fitted to the
+  ``k`` common points of the image-point table nearest to the click (at least 3);
+* **refined** by correlation: the patch around the click is matched into each photo — NCC in a
+  window of ± ``search_px`` around the prediction on a patch resampled into the clicked photo's
+  geometry, then least-squares matching (Grün 1985, ``correlate.lsm``).
+
+``predict_point(PredictRequest) -> PredictResult``; nothing is written. Scans are read by
+small windows only (``raster``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import rotation
+from ..geometry.collinearity import collinearity
+from ..geometry.frames import LocalFrame, project_origin
+from ..imaging.forward import ImageModel, image_model
+from ..project import CameraKind
+from ..raster import open_raster, sample
+from .correlate import Window, lsm, ncc_search, warp_patch
+from .matching_backend import get_backend
+from .scans import existing_image_points, read_scan_project
+
+
+@dataclass
+class PredictRequest:
+    """A point measured at ``xy_px`` (scan px) on ``photo``; where is it on ``targets``?
+
+    :param solution_dir: a solved project's output folder (``photos.csv``): predict from the
+        orientation; None: from the tie points of the image-point table.
+    :param dem: a DEM raster in the project CRS for the ray's cut with the ground (orientation).
+    :param height_m: the ground height without a DEM (default: the strip's ground_height_m).
+    :param refine: refine each prediction by correlation (else predictions only).
+    """
+
+    project: str | Path
+    photo: str
+    xy_px: tuple[float, float]
+    targets: list[str] | None = None
+    solution_dir: str | Path | None = None
+    dem: str | Path | None = None
+    height_m: float | None = None
+    k_nearest: int = 12
+    refine: bool = True
+    template_px: int = 31
+    search_px: int = 20
+    min_correlation: float = 0.7
+    backend: str = "auto"
+
+
+@dataclass
+class Prediction:
+    photo: str
+    predicted_px: np.ndarray  # (2,)
+    refined_px: np.ndarray | None  # (2,) None when not refined or the match failed
+    correlation: float  # of the least-squares match (NaN: none)
+    sigma_px: float  # its a-posteriori precision (the larger of x, y)
+    method: str  # "orientation" | "ties"
+    linear: np.ndarray = field(default_factory=lambda: np.eye(2))  # d px(photo) / d px(source)
+
+
+@dataclass
+class PredictResult:
+    photo: str
+    xy_px: np.ndarray
+    predictions: list[Prediction]
+    ground_enh: np.ndarray | None  # from the orientation: the ground point (project CRS)
+
+
+# ---------------------------------------------------------------- from the orientation
+
+
+def _read_photos_csv(folder: Path) -> dict[str, dict[str, str]]:
+    path = Path(folder) / "photos.csv"
+    if not path.is_file():
+        raise InputError(f"solution folder {folder}: photos.csv not found (run aerotri run first)")
+    with open(path, newline="", encoding="utf-8") as f:
+        return {r["photo"]: r for r in csv.DictReader(f)}
+
+
+class _Oriented:
+    def __init__(self, req: PredictRequest):
+        from ..imaging.refine import refine
+        from ..project import read_project
+
+        self.project = read_project(req.project)
+        refined = refine(self.project)
+        ios = {io.photo: io for io in refined.interior}
+        self.frame = LocalFrame(self.project.crs, project_origin(self.project.control.enh))
+        rows = _read_photos_csv(Path(req.solution_dir))
+        self.pose = {}
+        for p, r in rows.items():
+            try:
+                enh = np.array([[float(r["E"]), float(r["N"]), float(r["H"])]])
+                ang = np.radians([float(r["omega_deg"]), float(r["phi_deg"]), float(r["kappa_deg"])])
+            except (KeyError, ValueError):
+                continue
+            if np.isfinite(enh).all() and np.isfinite(ang).all():
+                self.pose[p] = (self.frame.local_from_crs(enh)[0], ang)
+        self.models: dict[str, ImageModel] = {p: image_model(self.project, p, ios.get(p)) for p in self.project.photos}
+        self.dem = open_raster(req.dem, "DEM") if req.dem else None
+        self.height = req.height_m
+
+    def ground(self, photo: str, xy_px: np.ndarray) -> np.ndarray:
+        if photo not in self.pose:
+            raise InputError(f"photo {photo!r} has no orientation in the solution (photos.csv)")
+        c, ang = self.pose[photo]
+        f = self.project.camera_of(photo).focal_length_mm
+        ideal = self.models[photo].ideal_from_measured(np.asarray(xy_px, float).reshape(1, 2))[0]
+        d = np.array([ideal[0], ideal[1], -f]) @ rotation.matrix(*ang)  # the ray Aᵀ q
+        strip = next(s for s in self.project.strips if photo in s.photos)
+        h = self.height if self.height is not None else strip.ground_height_m
+        enh = None
+        for _ in range(30 if self.dem is not None else 1):
+            h_c = self.frame.crs_from_local(c[None])[0, 2]
+            lam = (h - h_c) / d[2]  # first order: heights along the local up axis
+            for _k in range(3):  # the CRS height of the ray point equal to h
+                enh = self.frame.crs_from_local((c + lam * d)[None])[0]
+                lam += (h - enh[2]) / d[2]
+            enh = self.frame.crs_from_local((c + lam * d)[None])[0]
+            if self.dem is None:
+                break
+            grid = self.dem.grid()
+            v, ok = sample(self.dem, *grid.pixel_of(np.array([enh[0]]), np.array([enh[1]])))
+            if not ok[0]:
+                raise InputError(f"the ray of the point on photo {photo!r} leaves the DEM")
+            if abs(float(v[0, 0]) - h) < 1e-3:
+                h = float(v[0, 0])
+                break
+            h = float(v[0, 0])
+        return enh
+
+    def project_to(self, photo: str, enh: np.ndarray) -> np.ndarray | None:
+        if photo not in self.pose:
+            return None
+        c, ang = self.pose[photo]
+        f = self.project.camera_of(photo).focal_length_mm
+        xy, depth, _, _ = collinearity(np.array([f]), c[None], np.asarray(ang)[None],
+                                       self.frame.local_from_crs(enh[None]), np.zeros(1, int), np.zeros(1, int),
+                                       jacobian=False)
+        if depth[0] >= 0:
+            return None
+        return self.models[photo].measured_from_ideal(xy)[0]
+
+    def close(self) -> None:
+        if self.dem is not None:
+            self.dem.close()
+
+
+# ---------------------------------------------------------------- from the tie points
+
+
+def _ties_affine(rows, source: str, target: str, xy: np.ndarray, k: int) -> np.ndarray | None:
+    """3×2 affine source px → target px from the k common points nearest to xy (None: < 3)."""
+    on_s = {r["point"]: (float(r["x"]), float(r["y"])) for r in rows if r["photo"] == source}
+    on_t = {r["point"]: (float(r["x"]), float(r["y"])) for r in rows if r["photo"] == target}
+    common = sorted(set(on_s) & set(on_t))
+    if len(common) < 3:
+        return None
+    s = np.array([on_s[p] for p in common])
+    t = np.array([on_t[p] for p in common])
+    near = np.argsort(np.hypot(*(s - xy).T))[:max(k, 3)]
+    a = np.column_stack([s[near], np.ones(len(near))])
+    if np.linalg.matrix_rank(a) < 3:
+        return None
+    coef, *_ = np.linalg.lstsq(a, t[near], rcond=None)
+    return coef
+
+
+# ---------------------------------------------------------------- refinement
+
+
+def refine_on(source_reader, target_reader, xy_src: np.ndarray, predicted: np.ndarray, linear: np.ndarray,
+              template_px: int = 31, search_px: int = 20, min_correlation: float = 0.7, backend=None):
+    """Match the patch around ``xy_src`` on the source scan into the target scan near ``predicted``.
+
+    :param linear: d px(target) / d px(source), the local geometry between the scans.
+    :returns: (refined (2,) or None, correlation, sigma px).
+    """
+    backend = backend or get_backend("auto")
+    n = int(template_px) | 1
+    r = n // 2 + 2
+    c0, r0 = int(math.floor(xy_src[0])) - r, int(math.floor(xy_src[1])) - r
+    data, valid = source_reader.read(c0, r0, 2 * r + 1, 2 * r + 1)
+    if not valid.all():
+        return None, math.nan, math.nan
+    tpl = warp_patch(Window(data.astype(float).mean(axis=0), c0, r0), np.asarray(xy_src, float), np.eye(2), (n, n))
+    if not np.isfinite(tpl).all() or float(tpl.std()) < 1.0:
+        return None, math.nan, math.nan
+    m = n + 2 * int(search_px)
+    reach = int(math.ceil((m / 2.0 + 3) * np.abs(linear).sum(axis=1).max())) + 3
+    wc0, wr0 = int(math.floor(predicted[0])) - reach, int(math.floor(predicted[1])) - reach
+    wdata, wvalid = target_reader.read(wc0, wr0, 2 * reach + 1, 2 * reach + 1)
+    win = Window(wdata.astype(float).mean(axis=0), wc0, wr0, wvalid)
+    search = warp_patch(win, np.asarray(predicted, float), linear, (m, m))
+    if not np.isfinite(search).all():
+        search = np.where(np.isfinite(search), search, np.nanmean(search) if np.isfinite(search).any() else 0.0)
+    found = ncc_search(backend, Window(search, 0, 0), tpl)
+    if found is None:
+        return None, math.nan, math.nan
+    start = np.asarray(predicted, float) + linear @ np.array([found.x - m / 2.0, found.y - m / 2.0])
+    res = lsm(tpl, Window(win.data, wc0, wr0), np.column_stack([linear, start]), affine=True, max_shift_px=3.0)
+    if res is None or not res.converged or res.correlation < min_correlation:
+        return None, (res.correlation if res is not None else math.nan), math.nan
+    return np.array([res.x, res.y]), res.correlation, max(res.sigma_xy_px)
+
+
+def predict_point(request: PredictRequest) -> PredictResult:
+    """Predict (and refine) the point ``request.xy_px`` of ``request.photo`` on the other photos."""
+    req = request
+    scans = read_scan_project(req.project)
+    if req.photo not in scans.photo_camera:
+        raise InputError(f"photo {req.photo!r} is not in the project's strips")
+    if scans.camera_of(req.photo).kind == CameraKind.PHOTO_MM:
+        raise InputError(f"photo {req.photo!r}: no scans to measure on (camera in mm)")
+    targets = req.targets or [p for p in scans.photos if p != req.photo]
+    xy = np.asarray(req.xy_px, float)
+    backend = get_backend(req.backend)
+    oriented = _Oriented(req) if req.solution_dir is not None else None
+    rows = None if oriented is not None else existing_image_points(scans.image_points_path).rows
+    preds: list[Prediction] = []
+    ground = None
+    try:
+        if oriented is not None:
+            ground = oriented.ground(req.photo, xy)
+        src_reader = open_raster(scans.image_path(req.photo), f"scan of photo {req.photo}") if req.refine else None
+        for t in targets:
+            if oriented is not None:
+                p = oriented.project_to(t, ground)
+                if p is None:
+                    continue
+                # the local geometry: transfer two nearby positions
+                jac = []
+                for d in ((5.0, 0.0), (0.0, 5.0)):
+                    q = oriented.project_to(t, oriented.ground(req.photo, xy + d))
+                    jac.append((q - p) / 5.0 if q is not None else np.array(d) / 5.0)
+                linear = np.column_stack(jac)
+                method = "orientation"
+            else:
+                aff = _ties_affine(rows, req.photo, t, xy, req.k_nearest)
+                if aff is None:
+                    continue
+                p = np.array([xy[0], xy[1], 1.0]) @ aff
+                linear = aff[:2].T
+                method = "ties"
+            with open_raster(scans.image_path(t), f"scan of photo {t}") as tr:
+                size = (tr.width, tr.height)
+                if not (0 <= p[0] <= size[0] and 0 <= p[1] <= size[1]):
+                    continue
+                refined, corr, sig = (None, math.nan, math.nan)
+                if req.refine:
+                    refined, corr, sig = refine_on(src_reader, tr, xy, p, linear, req.template_px, req.search_px,
+                                                   req.min_correlation, backend)
+            preds.append(Prediction(t, p, refined, float(corr), float(sig), method, linear))
+        if src_reader is not None:
+            src_reader.close()
+    finally:
+        if oriented is not None:
+            oriented.close()
+    return PredictResult(req.photo, xy, preds, ground)
