@@ -405,12 +405,12 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
                 refined.append(r)
             fine = {(round(c.x, 3), round(c.y, 3)): r for c, r in zip(best.choice, refined)}
 
-            def fine_of(h: _Hypothesis) -> list[tuple[float, float, float]]:
+            def fine_of(h: _Hypothesis, fine=fine) -> list[tuple[float, float, float]]:
+                """The fine positions in the labelling of hypothesis h (the same places, permuted)."""
                 out = []
                 for c in h.choice:
-                    d = {kk: vv for kk, vv in fine.items()}
-                    near = min(d, key=lambda q: (q[0] - c.x) ** 2 + (q[1] - c.y) ** 2)
-                    out.append(d[near])
+                    near = min(fine, key=lambda q, c=c: (q[0] - c.x) ** 2 + (q[1] - c.y) ** 2)
+                    out.append(fine[near])
                 return out
 
             chosen, how = best, "marks"
