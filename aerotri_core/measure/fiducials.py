@@ -386,32 +386,41 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
             hyps = _hypotheses(scan, cam, allowed, photo)
             best = max(hyps, key=lambda h: (h.n_found, h.mean_score))
             marks = list(cam.fiducials_mm)
-            if best.n_found < len(marks):
-                missing = [m for m, c in zip(marks, best.choice) if c is None]
+            if best.n_found < 3:
                 raise InputError(
-                    f"photo {photo!r}: fiducial mark(s) {', '.join(repr(m) for m in missing)} not found on "
-                    f"{path.name} (template {style or (base.name if base else '?')}, NCC ≥ {req.min_score}, "
-                    f"search ± {req.search_mm:g} mm); check the template, the scan resolution or the orientation")
+                    f"photo {photo!r}: {best.n_found} of {len(marks)} fiducial marks found on {path.name} "
+                    f"(template {style or (base.name if base else '?')}, NCC ≥ {req.min_score}, search ± "
+                    f"{req.search_mm:g} mm); check the template, the scan resolution or the orientation")
             tol = max(3.0, 1.0 / res_mm)
+            # labellings that put the marks at the same places (a symmetric layout) and correlate about
+            # as well (a clicked template turned with each labelling correlates a little differently)
             group = [h for h in hyps if h.n_found == best.n_found and _same_places(h, best, tol)
-                     and h.mean_score >= best.mean_score - 0.02]
+                     and h.mean_score >= best.mean_score - 0.1]
             # the fine positions of the best hypothesis' places; other labellings permute them
-            refined = []
+            fine = {}
             for i, c in enumerate(best.choice):
+                if c is None:
+                    continue
                 r = scan.refine(best.orientation, cam.fiducials_mm[marks[i]], c.x, c.y)
                 if r is None:
                     raise InputError(f"photo {photo!r}: fiducial mark {marks[i]!r} at ({c.x:.1f}, {c.y:.1f}) "
                                      f"cannot be refined at full resolution (too close to the scan's edge?)")
-                refined.append(r)
-            fine = {(round(c.x, 3), round(c.y, 3)): r for c, r in zip(best.choice, refined)}
+                fine[(round(c.x, 3), round(c.y, 3))] = r
 
-            def fine_of(h: _Hypothesis, fine=fine) -> list[tuple[float, float, float]]:
+            def fine_of(h: _Hypothesis, fine=fine) -> list[tuple[float, float, float] | None]:
                 """The fine positions in the labelling of hypothesis h (the same places, permuted)."""
                 out = []
                 for c in h.choice:
+                    if c is None:
+                        out.append(None)
+                        continue
                     near = min(fine, key=lambda q, c=c: (q[0] - c.x) ** 2 + (q[1] - c.y) ** 2)
                     out.append(fine[near])
                 return out
+
+            def io_of(pts, photo=photo, cam=cam, marks=marks) -> InteriorOrientation:
+                have = [i for i, p in enumerate(pts) if p is not None]
+                return _fit(photo, cam, [marks[i] for i in have], np.array([pts[i][:2] for i in have]))
 
             chosen, how = best, "marks"
             if len(group) > 1:
@@ -426,13 +435,18 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
                     prev_ov = previous[strip]
                     scores = []
                     for h in group:
-                        pts = fine_of(h)
-                        io = _fit(photo, cam, marks, np.array([[p[0], p[1]] for p in pts]))
-                        ov = aligned_overview(reader, _frame_of(photo, cam, io), _half_extent(cam),
+                        ov = aligned_overview(reader, _frame_of(photo, cam, io_of(fine_of(h))), _half_extent(cam),
                                               prev_ov.mm_per_px)
                         scores.append(overlap_shift(prev_ov.data, ov.data)[2])
                     chosen, how = group[int(np.argmax(scores))], "content"
-            pts = fine_of(chosen) if chosen is not best else refined
+            pts = fine_of(chosen)
+            missing = [m for m, p in zip(marks, pts) if p is None]
+            if missing:
+                raise InputError(
+                    f"photo {photo!r}: fiducial mark(s) {', '.join(repr(m) for m in missing)} not found on "
+                    f"{path.name} (scan {chosen.orientation}, template {style or (base.name if base else '?')}, "
+                    f"NCC ≥ {req.min_score}, search ± {req.search_mm:g} mm); check the template, the scan "
+                    "resolution or the orientation")
             px = np.array([[p[0], p[1]] for p in pts])
             io = _fit(photo, cam, marks, px)
             flagged = np.hypot(*io.residual_um.T) > req.threshold_um
