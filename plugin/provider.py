@@ -6,6 +6,8 @@ from qgis.core import QgsProcessingProvider
 from qgis.PyQt.QtGui import QIcon
 
 from .alg_layer_control import TriangulateLayerControlAlgorithm
+from .alg_match_tie_points import MatchTiePointsAlgorithm
+from .alg_measure_fiducials import MeasureFiducialsAlgorithm
 from .alg_triangulate import TriangulateAlgorithm
 from .paths import icon_path
 
@@ -28,3 +30,5 @@ class AerotriProvider(QgsProcessingProvider):
     def loadAlgorithms(self) -> None:  # noqa: N802 - QGIS API name
         self.addAlgorithm(TriangulateAlgorithm())
         self.addAlgorithm(TriangulateLayerControlAlgorithm())
+        self.addAlgorithm(MeasureFiducialsAlgorithm())
+        self.addAlgorithm(MatchTiePointsAlgorithm())

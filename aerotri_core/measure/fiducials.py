@@ -227,8 +227,12 @@ class _Scan:
         radius = int(math.ceil(2 * self.factor + 3)) + n_t // 2 + 2
         c0, r0 = int(math.floor(x)) - radius, int(math.floor(y)) - radius
         data, valid = self.reader.read(c0, r0, 2 * radius + 1, 2 * radius + 1)
-        if not valid.all():
-            return None
+        if not valid.all():  # at the scan's edge: the part of the window on the scan
+            rr, cc = np.flatnonzero(valid.any(axis=1)), np.flatnonzero(valid.any(axis=0))
+            if len(rr) < n_t + 3 or len(cc) < n_t + 3:
+                return None
+            data = data[:, rr[0]:rr[-1] + 1, cc[0]:cc[-1] + 1]
+            c0, r0 = c0 + int(cc[0]), r0 + int(rr[0])
         win = Window(data.astype(float).mean(axis=0), c0, r0)
         found = ncc_search(self.backend, win, t.image, centre=t.centre, polarity=self.req.polarity)
         if found is None:

@@ -1,0 +1,80 @@
+"""``aerotri:match_tie_points``: tie points matched on the scans (``aerotri measure ties``)."""
+
+from __future__ import annotations
+
+from qgis.core import (
+    QgsProcessingException,
+    QgsProcessingOutputFile,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFileDestination,
+    QgsProcessingParameterNumber,
+)
+
+from .aerotri_core import AerotriError
+from .alg_base import AerotriAlgorithm
+from .alg_measure_fiducials import BACKENDS, enum_value, progress_of
+from .task import missing_dependency
+
+
+class MatchTiePointsAlgorithm(AerotriAlgorithm):
+    """Tie points on the scans, added to the image-point table (the rows already there are kept)."""
+
+    PER_MODEL = "PER_MODEL"
+    BACKEND = "BACKEND"
+    OUT_TABLE = "OUT_TABLE"
+
+    def name(self) -> str:
+        return "match_tie_points"
+
+    def displayName(self) -> str:  # noqa: N802 - QGIS API name
+        return "Match tie points on the scans"
+
+    def shortHelpString(self) -> str:  # noqa: N802 - QGIS API name
+        return (
+            "Matches tie points on the scanned photos of a project and adds them to the image-point table, "
+            "as <code>aerotri measure ties</code> does: features on overviews (SIFT with OpenCV, else "
+            "area-based matching), RANSAC on the epipolar geometry, least-squares matching at full "
+            "resolution, and a selection of well-spread points in every model (the triple overlaps "
+            "join the models). Film photos need their fiducials measured first.<br><br>"
+            "<b>PER_MODEL</b>: points per model, at least 6 (the von Gruber areas).<br>"
+            "<b>BACKEND</b>: auto (OpenCV where it is installed), cv2 or numpy.<br>"
+            "<b>OUT_TABLE</b>: the image-point table to write; not set = the project's "
+            "<code>[measurements] image_points</code>. Rows already there (control measured by a person) "
+            "are kept; rows of an earlier automatic run (<code>source = auto</code>) are replaced."
+        )
+
+    def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name
+        self.add_project_parameter()
+        self.addParameter(QgsProcessingParameterNumber(self.PER_MODEL, "Tie points per model (≥ 6)",
+                                                       QgsProcessingParameterNumber.Integer, 6, minValue=6))
+        self.addParameter(QgsProcessingParameterEnum(self.BACKEND, "Matching backend", options=BACKENDS,
+                                                     defaultValue=0))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.OUT_TABLE, "Image-point table (not set: the project's)", fileFilter="CSV files (*.csv)",
+            optional=True, createByDefault=False))
+        self.addOutput(QgsProcessingOutputFile("TABLE", "The image-point table written"))
+        self.addOutput(QgsProcessingOutputNumber("N_POINTS", "tie points"))
+        self.addOutput(QgsProcessingOutputNumber("MIN_PER_MODEL", "fewest tie points in a model"))
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802 - QGIS API name
+        try:
+            from .aerotri_core.measure import TieRequest, match_tie_points
+        except ImportError as exc:
+            raise QgsProcessingException(missing_dependency(exc)) from exc
+        request = TieRequest(
+            project=self.parameterAsFile(parameters, self.PROJECT, context),
+            per_model=self.parameterAsInt(parameters, self.PER_MODEL, context),
+            backend=enum_value(self, parameters, self.BACKEND, context, BACKENDS),
+            out_table=self.parameterAsFileOutput(parameters, self.OUT_TABLE, context) or None,
+            progress=progress_of(feedback), cancel=feedback.isCanceled)
+        try:
+            result = match_tie_points(request)
+        except AerotriError as exc:
+            raise QgsProcessingException(str(exc)) from exc
+        feedback.pushInfo(f"{len(result.points)} tie points ({result.backend}); {result.kept_rows} rows kept")
+        for (a, b), n in result.per_model.items():
+            if n < request.per_model:
+                feedback.pushInfo(f"warning: model {a}–{b}: {n} tie points")
+        return {"TABLE": str(result.table_path), "N_POINTS": len(result.points),
+                "MIN_PER_MODEL": min(result.per_model.values(), default=0), self.OUT_TABLE: str(result.table_path)}
