@@ -26,7 +26,8 @@ def _progress_printer(quiet: bool):
 
 
 def _run(args) -> int:
-    from .. import run, write_outputs
+    from .. import run
+    from .. import write_outputs
 
     solution = run(args.project, method=args.method, progress=_progress_printer(args.quiet))
     written = write_outputs(solution, args.out)
@@ -47,8 +48,8 @@ def _run(args) -> int:
 
 
 def _validate(args) -> int:
-    from ..imaging.refine import refine
     from ..project import read_project
+    from ..imaging.refine import refine
 
     project = read_project(args.project)
     refine(project)
