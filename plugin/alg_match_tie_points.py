@@ -12,9 +12,9 @@ from qgis.core import (
 )
 
 from .aerotri_core import AerotriError
+from .aerotri_core.measure import TieRequest, match_tie_points  # at load: unloading the plugin removes it
 from .alg_base import AerotriAlgorithm
 from .alg_measure_fiducials import BACKENDS, enum_value, progress_of
-from .task import missing_dependency
 
 
 class MatchTiePointsAlgorithm(AerotriAlgorithm):
@@ -58,10 +58,6 @@ class MatchTiePointsAlgorithm(AerotriAlgorithm):
         self.addOutput(QgsProcessingOutputNumber("MIN_PER_MODEL", "fewest tie points in a model"))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802 - QGIS API name
-        try:
-            from .aerotri_core.measure import TieRequest, match_tie_points
-        except ImportError as exc:
-            raise QgsProcessingException(missing_dependency(exc)) from exc
         request = TieRequest(
             project=self.parameterAsFile(parameters, self.PROJECT, context),
             per_model=self.parameterAsInt(parameters, self.PER_MODEL, context),

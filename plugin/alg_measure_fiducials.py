@@ -13,8 +13,8 @@ from qgis.core import (
 )
 
 from .aerotri_core import AerotriError
+from .aerotri_core.measure import FiducialRequest, measure_fiducials  # at load: unloading the plugin removes it
 from .alg_base import AerotriAlgorithm
-from .task import missing_dependency
 
 STYLES = ["cross", "dot", "cross_in_circle", "notch"]
 ORIENTATIONS = ["auto", "0", "90", "180", "270", "0m", "90m", "180m", "270m"]
@@ -101,10 +101,6 @@ class MeasureFiducialsAlgorithm(AerotriAlgorithm):
         self.addOutput(QgsProcessingOutputNumber("MAX_RMS_UM", "largest RMS of a photo's fit (µm)"))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802 - QGIS API name
-        try:
-            from .aerotri_core.measure import FiducialRequest, measure_fiducials
-        except ImportError as exc:
-            raise QgsProcessingException(missing_dependency(exc)) from exc
         template_file = self.parameterAsFile(parameters, self.TEMPLATE_FILE, context)
         res_um = self.parameterAsDouble(parameters, self.SCAN_RESOLUTION_UM, context)
         out = self.parameterAsFileOutput(parameters, self.OUT_TABLE, context) or None
