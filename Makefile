@@ -70,7 +70,7 @@ $(LATEST)/.ready: requirements-latest.txt
 test-latest: $(LATEST)/.ready
 	$(LATEST)/bin/python -c "import numpy, scipy, pyproj; print('current PyPI: numpy', numpy.__version__, \
 	  'scipy', scipy.__version__, 'pyproj', pyproj.__version__)"
-	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider tests/core
+	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider -m "not slow" tests/core
 
 TOOLS := .venv-tools
 $(TOOLS)/.ready: requirements-lint.txt

@@ -7,6 +7,8 @@ from qgis.PyQt.QtCore import QCoreApplication
 from qgis.PyQt.QtGui import QIcon
 
 from ..paths import icon_path
+from .match_tie_points import MatchTiePointsAlgorithm
+from .measure_fiducials import MeasureFiducialsAlgorithm
 from .orthorectify import OrthorectifyAlgorithm
 from .triangulate import TriangulateAlgorithm
 from .triangulate_layer_control import TriangulateLayerControlAlgorithm
@@ -34,3 +36,5 @@ class AerotriProvider(QgsProcessingProvider):
         self.addAlgorithm(TriangulateAlgorithm())
         self.addAlgorithm(TriangulateLayerControlAlgorithm())
         self.addAlgorithm(OrthorectifyAlgorithm())
+        self.addAlgorithm(MeasureFiducialsAlgorithm())
+        self.addAlgorithm(MatchTiePointsAlgorithm())

@@ -98,13 +98,13 @@ class _Command:
 def test_a_new_command_is_one_line_in_the_table(monkeypatch):
     seen = []
 
-    def measure(args):
+    def frobnicate(args):
         seen.append(args.value)
         return 0
 
-    monkeypatch.setattr("aerotri_core.cli.commands.COMMANDS", [*COMMANDS, _Command("measure", measure)])
-    assert cli_main(["measure", "--value", "7"]) == 0 and seen == [7]
-    assert "test command measure" in build_parser().format_help()
+    monkeypatch.setattr("aerotri_core.cli.commands.COMMANDS", [*COMMANDS, _Command("frobnicate", frobnicate)])
+    assert cli_main(["frobnicate", "--value", "7"]) == 0 and seen == [7]
+    assert "test command frobnicate" in build_parser().format_help()
 
 
 @pytest.mark.parametrize("error,code", [(SolutionError("diverged after 20 iterations"), 3),
