@@ -31,6 +31,8 @@ class Layout:
 
     def __init__(self, prob: BundleProblem):
         cal = prob.calibration
+        # BundleProblem.checked: camera unknowns come with the image model they calibrate
+        assert cal is not None and prob.image_model is not None
         self.base = prob.image_model
         self.cameras = list(self.base.cameras)
         self.cam = list(cal.camera)

@@ -28,7 +28,7 @@ from scipy.sparse.linalg import spsolve
 from ..errors import SolutionError
 from ..geometry import rotation
 from ..geometry.collinearity import collinearity
-from .problem import BundleProblem, BundleStart
+from .problem import BundleProblem, BundleStart, CheckedProblem
 from .statistics import block_sum
 
 MIN_POINTS = 4
@@ -120,7 +120,7 @@ def start_values(problem: BundleProblem, flying_height_m: float | None = None) -
     return BundleStart(photo_xyz_m=c, photo_angles_rad=ang, points_m=points)
 
 
-def _ground_height(prob: BundleProblem, flying_height_m: float | None) -> float:
+def _ground_height(prob: CheckedProblem, flying_height_m: float | None) -> float:
     """The mean ground height: of the control heights, else the GNSS camera heights less the
     flying height above ground, else 0."""
     zc = prob.ctrl_xyz_m[:, 2]
@@ -170,7 +170,7 @@ def complete_points(prob: BundleProblem, c: np.ndarray, ang: np.ndarray, points:
     return points
 
 
-def plan_block(prob: BundleProblem, flying_height_m: float | None = None):
+def plan_block(prob: CheckedProblem, flying_height_m: float | None = None):
     """Near-vertical start for every photo from a planimetric block adjustment.
 
     Each photo maps its image to the ground plan by a similarity, ground = C + s e^(i kappa)

@@ -26,7 +26,7 @@ from .robust import adjust_robust
 from .solver import adjust
 
 
-def problem_from(project, refined, control, frame) -> BundleProblem:
+def problem_from(project, refined, control, frame) -> tuple[BundleProblem, np.ndarray]:
     ip = project.image_points
     photos = project.photos
     in_block = np.isin(ip.photo, photos)
@@ -67,6 +67,7 @@ def problem_from(project, refined, control, frame) -> BundleProblem:
 def camera_names(project, prob: BundleProblem) -> list[str]:
     """The project's name (its key in ``project.cameras``) of each camera of the image model."""
     by_id = {id(c): name for name, c in project.cameras.items()}
+    assert prob.image_model is not None  # problem_from gives every problem its image model
     return [by_id.get(id(c), c.name) for c in prob.image_model.cameras]
 
 
@@ -76,6 +77,7 @@ def _add_calibration(prob: BundleProblem, project) -> None:
     if not wanted:
         return
     names = camera_names(project, prob)
+    assert prob.image_model is not None  # camera_names: there is one
     cam, params, sigmas, labels = [], [], [], []
     for ci, name in enumerate(names):
         if name not in wanted:

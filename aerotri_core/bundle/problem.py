@@ -6,10 +6,14 @@ Checked on construction (shapes, indices, finiteness); no solving here.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..imaging.forward import BlockImageModel
 
 PHOTO_PARAMS = ("X", "Y", "Z", "omega", "phi", "kappa")
 POINT_PARAMS = ("X", "Y", "Z")
@@ -79,7 +83,7 @@ class BundleProblem:
     imu_photo: np.ndarray | None = None
     imu_angles_rad: np.ndarray | None = None
     imu_sigma_rad: np.ndarray | None = None
-    image_model: object | None = None
+    image_model: BlockImageModel | None = None
     obs_measured: np.ndarray | None = None
     obs_sigma_measured: np.ndarray | None = None
     calibration: CameraUnknowns | None = None
@@ -94,7 +98,7 @@ class BundleProblem:
     def n_points(self) -> int:
         return len(self.point_ids)
 
-    def checked(self) -> BundleProblem:
+    def checked(self) -> CheckedProblem:
         """A copy with arrays of the right dtype and shape; InputError naming what is wrong."""
         n_p, n_n = len(self.photo_ids), len(self.point_ids)
         if n_p == 0:
@@ -164,9 +168,9 @@ class BundleProblem:
             for c, params, psig in zip(calib.camera, calib.names, calib.prior_sigma):
                 if not 0 <= c < len(self.image_model.cameras):
                     raise InputError(f"bundle: calibration camera index {c} outside the image model's cameras")
-                bad = [n for n in params if n not in CAMERA_PARAMS]
-                if bad:
-                    raise InputError(f"bundle: unknown camera parameter {bad[0]!r}")
+                unknown = [n for n in params if n not in CAMERA_PARAMS]
+                if unknown:
+                    raise InputError(f"bundle: unknown camera parameter {unknown[0]!r}")
                 if len(np.asarray(psig)) != len(params) or np.any(~(np.asarray(psig, float) > 0)):
                     raise InputError("bundle: calibration prior sigmas must be positive, one per parameter")
         elif calib is not None:
@@ -177,7 +181,7 @@ class BundleProblem:
             i, j, dist = self.scale_distance
             if not (0 <= int(i) < n_n and 0 <= int(j) < n_n and int(i) != int(j)) or not dist > 0:
                 raise InputError("bundle: scale_distance needs two different points and a positive distance")
-        return BundleProblem(
+        return CheckedProblem(
             photo_ids=[str(p) for p in self.photo_ids], point_ids=[str(p) for p in self.point_ids],
             focal_mm=focal, obs_photo=ph, obs_point=pt, obs_xy_mm=xy, obs_sigma_mm=sig, obs_group=grp,
             group_names=names, ctrl_point=cp, ctrl_xyz_m=cxyz, ctrl_sigma_m=csig,
@@ -185,6 +189,19 @@ class BundleProblem:
             imu_photo=iph, imu_angles_rad=iang, imu_sigma_rad=isig,
             image_model=self.image_model, obs_measured=meas, obs_sigma_measured=msig,
             calibration=calib, datum=self.datum, scale_distance=self.scale_distance)
+
+
+@dataclass
+class CheckedProblem(BundleProblem):
+    """A ``BundleProblem`` as ``BundleProblem.checked`` returns it: the optional GNSS and IMU
+    observations are arrays (empty when not given), the image observations' sigmas (M, 2)."""
+
+    gnss_photo: np.ndarray
+    gnss_xyz_m: np.ndarray
+    gnss_sigma_m: np.ndarray
+    imu_photo: np.ndarray
+    imu_angles_rad: np.ndarray
+    imu_sigma_rad: np.ndarray
 
 
 @dataclass

@@ -63,6 +63,7 @@ def adjust_robust(problem: BundleProblem, start: BundleStart, options: BundleOpt
                                                  f"{int(np.sum(weight < 1))} observation(s) down-weighted")
         if change < WEIGHT_TOLERANCE:
             break
+    assert res is not None  # MAX_ROUNDS >= 1: the loop ran
     crit = res.critical_w
     u = standardised(res, sigma)
     off = np.flatnonzero(res.active & (np.nan_to_num(u) > crit))

@@ -36,6 +36,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -56,6 +57,7 @@ from .problem import (
     BundleResult,
     BundleStart,
     CameraEstimate,
+    CheckedProblem,
     _float_array,
 )
 
@@ -147,7 +149,9 @@ class _Factor:
     """
 
     def __init__(self, s: sp.csr_matrix, order: np.ndarray, bandwidth: int):
-        self.band = self.lu = self.chol = None
+        self.band: stats.BandedCholesky | None = None
+        self.lu: Any = None  # scipy's SuperLU
+        self.chol: Any = None  # CHOLMOD's factor
         n = s.shape[0]
         kind = factorisation_kind(n, bandwidth)
         if kind == "band":
@@ -187,7 +191,7 @@ class _Factor:
 class _Model:
     """The observation equations of one problem, with its active sets."""
 
-    def __init__(self, prob: BundleProblem, start_points_m: np.ndarray):
+    def __init__(self, prob: CheckedProblem, start_points_m: np.ndarray):
         self.p = prob
         self.plan_xy = np.nan_to_num(start_points_m[:, :2])
         self.n_p, self.n_n = prob.n_photos, prob.n_points
@@ -198,7 +202,12 @@ class _Model:
         self.r_max_mm = float(np.max(np.hypot(*prob.obs_xy_mm.T), initial=1.0))
         self.inner = False
         self.datum_points: list[tuple[int, int]] = []
+        # the reduced camera system's photo order and its bandwidth (set by ``adjust``)
+        self.order: np.ndarray
+        self.bandwidth: int
         if self.chain is not None:  # the measurements as measured, through the image model
+            # BundleProblem.checked: an image model comes with its measurements
+            assert prob.obs_measured is not None and prob.obs_sigma_measured is not None
             self.obs, self.sig = prob.obs_measured, prob.obs_sigma_measured
         else:
             self.obs, self.sig = prob.obs_xy_mm, prob.obs_sigma_mm
@@ -345,9 +354,14 @@ class _Model:
         """The image model in state ``s`` (the estimated cameras when self-calibrating)."""
         return self.calib.chain(s.k) if self.calib is not None else self.chain
 
+    def layout(self) -> calibration.Layout:
+        """The camera unknowns of a self-calibrating bundle (only called when there are some)."""
+        assert self.calib is not None
+        return self.calib
+
     def prior_residual(self, s: _State) -> np.ndarray:
         """Whitened residuals (nominal − estimated) / sigma of the camera priors that are given."""
-        c = self.calib
+        c = self.layout()
         return ((c.prior - s.k) / c.prior_sigma)[c.has_prior]
 
     def residuals(self, s: _State, idx: np.ndarray | None = None):
@@ -435,13 +449,12 @@ class _Model:
             res = self.ctrl_residual(s)[kk, cc]
             v.reshape(n_n, 9)[:, :] += np.bincount(j * 9 + 4 * cc, 1 / sg**2, n_n * 9).reshape(n_n, 9)
             bp += np.bincount(j * 3 + cc, res / sg**2, n_n * 3).reshape(n_n, 3)
-        for photo, active, res, sigma, off in (
-                (p.gnss_photo, self.ga, self.gnss_residual(s) if len(p.gnss_photo) else None,
-                 p.gnss_sigma_m, 0),
-                (p.imu_photo, self.imua, self.imu_residual(s) if len(p.imu_photo) else None,
-                 p.imu_sigma_rad, 3)):
+        for photo, active, residual, sigma, off in (
+                (p.gnss_photo, self.ga, self.gnss_residual, p.gnss_sigma_m, 0),
+                (p.imu_photo, self.imua, self.imu_residual, p.imu_sigma_rad, 3)):
             if not len(photo):
                 continue
+            res = residual(s)
             gg, cc = np.nonzero(active)
             if not gg.size:
                 continue
@@ -465,7 +478,7 @@ class _Model:
             lin.bk = np.einsum("mai,ma->i", jk, r)
             lin.wk = stats.block_sum(pt, jkt @ jp, n_n)
             lin.wk[off_pts] = 0.0
-            c = self.calib
+            c = self.layout()
             wp = np.where(c.has_prior, 1.0 / c.prior_sigma**2, 0.0)
             lin.kk = lin.kk + np.diag(wp)
             lin.bk = lin.bk + np.where(c.has_prior, (c.prior - s.k) * wp, 0.0)
@@ -491,6 +504,7 @@ class _Model:
         rhs = lin.bc.ravel() - y @ lin.bp.ravel()
         red = _Reduced(s, rhs, vinv)
         if lin.kk is not None:  # S_pk = H − W V⁻¹ W_kᵀ, S_kk = K − W_k V⁻¹ W_kᵀ
+            assert lin.hk is not None and lin.bk is not None and lin.wk is not None  # set with kk (normals)
             kk = lin.kk.copy()
             if lam > 0:
                 kk[np.diag_indices_from(kk)] *= 1 + lam
@@ -567,6 +581,7 @@ def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: 
             raise SolutionError(_singular_message(model, s, iteration))
     dk = None
     if red.s_kk is not None:  # bordered by the camera parameters: their step first
+        assert red.s_pk is not None and red.rhs_k is not None and lin.wk is not None  # set with s_kk (reduce)
         x, sc = _camera_schur(fac, red)
         dk = _solve_camera(model, sc, red.rhs_k - red.s_pk.T @ fac.solve(red.rhs), iteration)
         dc = fac.solve(red.rhs - red.s_pk @ dk)
@@ -577,6 +592,7 @@ def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: 
     n_n = model.n_n
     back = lin.bp - (lin.w.T @ dc).reshape(n_n, 3)
     if dk is not None:
+        assert lin.wk is not None
         back = back - lin.wk.transpose(0, 2, 1) @ dk
     dx = np.einsum("nij,nj->ni", red.vinv, back)
     return dc.reshape(model.n_p, 6), dx, dk
@@ -584,6 +600,7 @@ def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: 
 
 def _camera_schur(fac, red: _Reduced) -> tuple[np.ndarray, np.ndarray]:
     """X = S_pp⁻¹ S_pk and the camera parameters' Schur complement S_kk − S_kpᵀ X."""
+    assert red.s_pk is not None and red.s_kk is not None  # only called for a self-calibrating bundle
     x = np.column_stack([fac.solve(red.s_pk[:, i]) for i in range(red.s_pk.shape[1])])
     sc = red.s_kk - red.s_pk.T @ x
     return x, 0.5 * (sc + sc.T)
@@ -596,7 +613,7 @@ def _solve_camera(model: _Model, sc: np.ndarray, rhs: np.ndarray, iteration: int
     ev, vec = np.linalg.eigh(ss)
     if not ev[0] > 1e-13 * max(ev[-1], 1e-300):
         v = np.abs(vec[:, 0])
-        names = [model.calib.param_name(int(q)) for q in np.argsort(-v)[:3] if v[q] > 0.2 * v.max()]
+        names = [model.layout().param_name(int(q)) for q in np.argsort(-v)[:3] if v[q] > 0.2 * v.max()]
         raise SolutionError(f"geometry singular at iteration {iteration}: {', '.join(names)} cannot be "
                             "determined together by this block; fix some of them (leave them out of "
                             "[adjustment] calibrate) or give them a-priori sigmas ([camera.calibration_sigma])")
@@ -641,11 +658,11 @@ def _check_cancel(cancel: Callable[[], bool] | None) -> None:
 def _largest(model: _Model, d_photo: np.ndarray, d_point: np.ndarray,
              d_cam: np.ndarray | None = None) -> tuple[float, str]:
     if d_cam is not None and len(d_cam):  # a camera step by its effect at the image corner (mm)
-        eff = model.calib.image_effect_mm(d_cam, model.r_max_mm)
+        eff = model.layout().image_effect_mm(d_cam, model.r_max_mm)
         q = int(np.argmax(eff))
         va, where = _largest(model, d_photo, d_point)
         if not np.isfinite(eff[q]) or eff[q] > va:
-            return float(eff[q]), (f"{d_cam[q]:.3g} at {model.calib.param_name(q)} "
+            return float(eff[q]), (f"{d_cam[q]:.3g} at {model.layout().param_name(q)} "
                                    f"({eff[q]:.3g} mm at the image corner)")
         return va, where
     a = np.abs(d_photo).ravel()
@@ -831,8 +848,9 @@ def _to_inner(model: _Model, state: _State, x_ref: np.ndarray, result: BundleRes
     result.sigma_photo = np.sqrt(np.einsum("pii->pi", photo_cov))
     result.sigma_points = np.sqrt(np.einsum("nii->ni", point_cov))
     for est in result.cameras:
-        idx = np.arange(model.calib.offsets[model.calib.labels.index(est.label)],
-                        model.calib.offsets[model.calib.labels.index(est.label) + 1])
+        layout = model.layout()
+        idx = np.arange(layout.offsets[layout.labels.index(est.label)],
+                        layout.offsets[layout.labels.index(est.label) + 1])
         est.photo_cov = np.stack([q[6 * i:6 * i + 6][:, 6 * n_p + idx] for i in range(n_p)]) * s2
     result.warnings = [w for w in result.warnings if " ~ " not in w] + stats.correlation_warnings(
         photo_cov, point_cov, model.p.photo_ids, model.p.point_ids, model.point_on, opt.correlation_warning)
@@ -942,15 +960,14 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
     if cam is not None:
         out.update(cam)
     # GNSS and IMU
-    for key, photo, active, res, sigma, sl in (
-            ("gnss", p.gnss_photo, model.ga, model.gnss_residual(state) if len(p.gnss_photo) else None,
-             p.gnss_sigma_m, slice(0, 3)),
-            ("imu", p.imu_photo, model.imua, model.imu_residual(state) if len(p.imu_photo) else None,
-             p.imu_sigma_rad, slice(3, 6))):
+    for key, photo, active, residual, sigma, sl in (
+            ("gnss", p.gnss_photo, model.ga, model.gnss_residual, p.gnss_sigma_m, slice(0, 3)),
+            ("imu", p.imu_photo, model.imua, model.imu_residual, p.imu_sigma_rad, slice(3, 6))):
         if not len(photo):
             out[f"r_{key}"] = np.zeros((0, 3))
             out[f"{key}_w"] = np.zeros((0, 3))
             continue
+        res = residual(state)
         qd = np.einsum("gii->gi", cof.q_photo[photo][:, sl, sl])
         with np.errstate(invalid="ignore", divide="ignore"):
             rr = np.where(active, 1.0 - qd / sigma**2, np.nan)
@@ -983,7 +1000,7 @@ def _camera_cofactors(model: _Model, inv, red: _Reduced, cof, every: np.ndarray,
 
 
 def _camera_estimates(model: _Model, state: _State, tests: dict | None, s2: float) -> list[CameraEstimate]:
-    c = model.calib
+    c = model.layout()
     cams = c.cameras_at(state.k)
     out = []
     for b, (ci, names) in enumerate(zip(c.cam, c.names)):

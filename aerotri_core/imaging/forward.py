@@ -39,6 +39,7 @@ from .refine import (
     _invert_radial,
     _table_spline,
     decentering_mm,
+    film_io,
     io_transform,
     radial_distortion_mm,
     refraction_k,
@@ -58,6 +59,10 @@ class ImageModel:
     curvature_c: float  # c of dr = −c r³ (1/mm²); 0 unless a LOCAL project with earth_curvature
 
     # --- the pieces --------------------------------------------------------------------
+
+    def film_io(self) -> InteriorOrientation:
+        """The interior orientation of a film photo (``refine.film_io``)."""
+        return film_io(self.io, self.photo)
 
     def _radial_atmosphere(self, xy: np.ndarray) -> np.ndarray:
         """Refraction, then earth curvature: the exact reverse of ``ideal_from_measured``."""
@@ -79,7 +84,7 @@ class ImageModel:
         """Measured coordinates → fiducial-system (film) or sensor (digital) mm."""
         cam = self.camera
         if cam.kind == CameraKind.FILM:
-            return self.io.apply(xy)
+            return self.film_io().apply(xy)
         if cam.kind == CameraKind.DIGITAL:
             w, h = cam.image_size_px
             s = cam.pixel_size_mm
@@ -90,7 +95,7 @@ class ImageModel:
         """Fiducial-system (film) or sensor (digital) mm → measured coordinates (inverse IO)."""
         cam = self.camera
         if cam.kind == CameraKind.FILM:
-            return _inverse_interior(self.io, xy_mm)
+            return _inverse_interior(self.film_io(), xy_mm)
         if cam.kind == CameraKind.DIGITAL:
             w, h = cam.image_size_px
             s = cam.pixel_size_mm
@@ -140,9 +145,9 @@ class ImageModel:
         xy, jl = lens_jacobian(self.camera, xy)
         j = jl @ j
         xy = xy + self.camera.principal_point_mm
-        if self.camera.kind == CameraKind.FILM and self.io.model == "projective":
-            measured = _inverse_interior(self.io, xy)
-            jio = _projective_inverse_jacobian(self.io, measured)
+        if self.camera.kind == CameraKind.FILM and self.film_io().model == "projective":
+            measured = _inverse_interior(self.film_io(), xy)
+            jio = _projective_inverse_jacobian(self.film_io(), measured)
         else:
             a, t = linear_interior(self)
             measured = xy @ a.T + t
@@ -153,8 +158,8 @@ class ImageModel:
         """A small difference of measurements (n, 2) at xy_measured → mm in photo axes (x right,
         y up) at image scale: through the interior orientation only (no distortion)."""
         dxy = np.asarray(dxy, dtype=float).reshape(-1, 2)
-        if self.camera.kind == CameraKind.FILM and self.io.model == "projective":
-            jio = _projective_inverse_jacobian(self.io, np.asarray(xy_measured, float).reshape(-1, 2))
+        if self.camera.kind == CameraKind.FILM and self.film_io().model == "projective":
+            jio = _projective_inverse_jacobian(self.film_io(), np.asarray(xy_measured, float).reshape(-1, 2))
             return np.linalg.solve(jio, dxy[:, :, None])[:, :, 0]
         a, _ = linear_interior(self)
         return dxy @ np.linalg.inv(a).T
@@ -228,7 +233,7 @@ def linear_interior(model: ImageModel) -> tuple[np.ndarray, np.ndarray]:
         return np.array([[1.0 / s, 0.0], [0.0, -1.0 / s]]), np.array([w / 2, h / 2])
     if cam.kind == CameraKind.PHOTO_MM:
         return np.eye(2), np.zeros(2)
-    io = model.io
+    io = model.film_io()
     zero = io_transform(io.params, io.model, np.zeros((1, 2)))[0]
     ex = io_transform(io.params, io.model, np.array([[1.0, 0.0]]))[0] - zero
     ey = io_transform(io.params, io.model, np.array([[0.0, 1.0]]))[0] - zero
@@ -277,7 +282,7 @@ class BlockImageModel:
             self.camera_index[i] = cams[key]
         self.lens = [c.radial_k is not None or c.radial_radius_mm is not None or c.decentering_p is not None
                      for c in self.cameras]
-        self.projective = np.array([m.camera.kind == CameraKind.FILM and m.io.model == "projective"
+        self.projective = np.array([m.camera.kind == CameraKind.FILM and m.film_io().model == "projective"
                                     for m in self.models], dtype=bool)
         self.a = np.tile(np.eye(2), (n, 1, 1))
         self.t = np.zeros((n, 2))
@@ -540,7 +545,7 @@ def _lens_components(camera: Camera, x: np.ndarray, y: np.ndarray, jacobian: boo
         p1, p2 = camera.decentering_p
         xo = xo + p1 * (r2 + 2 * x * x) + 2 * p2 * x * y  # dx = p1 (r² + 2x²) + 2 p2 x y
         yo = yo + p2 * (r2 + 2 * y * y) + 2 * p1 * x * y  # dy = p2 (r² + 2y²) + 2 p1 x y
-        if jacobian:
+        if j is not None:  # with the jacobian
             cross = 2 * p1 * y + 2 * p2 * x
             j = (j[0] + 6 * p1 * x + 2 * p2 * y, j[1] + cross, j[2] + cross, j[3] + 6 * p2 * y + 2 * p1 * x)
     return xo, yo, j

@@ -158,6 +158,7 @@ def radial_distortion_mm(camera: Camera, r_mm: np.ndarray) -> np.ndarray:
 def _table_spline(camera: Camera) -> CubicSpline:
     """The calibration table interpolated smoothly: a natural cubic spline through (0, 0)."""
     r, dr = camera.radial_radius_mm, camera.radial_dr_um
+    assert r is not None and dr is not None  # only called for a camera with its table (read_project: both)
     if r[0] > 0:
         r, dr = np.r_[0.0, r], np.r_[0.0, dr]
     return CubicSpline(r, dr, bc_type="natural", extrapolate=True)
@@ -213,12 +214,18 @@ def _invert_lens(camera: Camera, xy_obs: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------
 
 
+def film_io(io: InteriorOrientation | None, photo: str) -> InteriorOrientation:
+    """The interior orientation of a film photo, which every film photo has (``refine``)."""
+    assert io is not None, f"photo {photo!r}: a film photo without its interior orientation"
+    return io
+
+
 def photo_mm_from_measured(project: Project, photo: str, xy: np.ndarray,
                            io: InteriorOrientation | None) -> np.ndarray:
     """Measured coordinates → fiducial-system (film) or sensor (digital) mm, before the principal point."""
     cam = project.camera_of(photo)
     if cam.kind == CameraKind.FILM:
-        return io.apply(xy)
+        return film_io(io, photo).apply(xy)
     if cam.kind == CameraKind.DIGITAL:
         w, h = cam.image_size_px
         s = cam.pixel_size_mm
@@ -230,7 +237,7 @@ def measurement_unit_mm(project: Project, photo: str, io: InteriorOrientation | 
     """Size of one measurement unit in photo mm (for sigmas given in that unit)."""
     cam = project.camera_of(photo)
     if cam.kind == CameraKind.FILM:
-        return io.unit_mm()
+        return film_io(io, photo).unit_mm()
     if cam.kind == CameraKind.DIGITAL:
         return cam.pixel_size_mm
     return 1.0
@@ -267,6 +274,7 @@ def _refine(project: Project) -> Refined:
         io = None
         if cam.kind == CameraKind.FILM:
             fm = project.fiducials
+            assert fm is not None  # read_project: a film photo comes with its fiducial marks
             sel = np.flatnonzero(fm.photo == photo)
             marks = fm.mark[sel].tolist()
             calibrated = np.array([cam.fiducials_mm[m] for m in marks])
@@ -279,7 +287,7 @@ def _refine(project: Project) -> Refined:
                 continue
         xy = photo_mm_from_measured(project, photo, ip.xy[rows], io)
         _check_inside_format(project, photo, rows, xy, cam)
-        if cam.kind == CameraKind.FILM:
+        if io is not None:  # film
             sizes["interior_orientation"] = max(sizes["interior_orientation"], io.rms_um)
         xy = xy - cam.principal_point_mm  # principal point
         sizes["principal_point"] = max(sizes["principal_point"], float(np.hypot(*cam.principal_point_mm)) * 1000)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 
@@ -67,7 +68,7 @@ def with_absolute_paths(document: dict, base_dir) -> dict:
     base = Path(base_dir)
 
     def fix(section: str, table: dict) -> dict:
-        out = {}
+        out: dict[str, Any] = {}
         for key, value in table.items():
             if isinstance(value, dict):
                 out[key] = fix(section or key, value)

@@ -140,9 +140,9 @@ def _set_use(path: Path, wanted: Mapping[tuple[str, str], int]) -> tuple[str, di
     table = read_table(path, ["photo", "point", "x", "y"], "image points")
     index = {(row["photo"], row["point"]): i for i, row in enumerate(table.rows)}
     changes: dict[tuple[str, str], tuple[int, int]] = {}
-    for key, new in wanted.items():
+    for key, given in wanted.items():
         key = (str(key[0]), str(key[1]))
-        new = 1 if new in (1, True, "1") else 0 if new in (0, False, "0") else None
+        new = 1 if given in (1, True, "1") else 0 if given in (0, False, "0") else None
         if new is None:
             raise InputError(f"photo {key[0]!r}, point {key[1]!r}: use must be 1 or 0, got {wanted[key]!r}")
         i = index.get(key)

@@ -7,6 +7,7 @@ checks it. Nothing here reads a file.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -73,7 +74,7 @@ class ImagePoints:
     point: np.ndarray  # (M,) str
     xy: np.ndarray  # (M, 2)
     sigma: np.ndarray  # (M,) NaN where not given
-    where: list[str]  # "file, line n" per row, for messages
+    where: Sequence[str]  # "file, line n" per row, for messages (tables.Where: made on demand)
     _by_photo: dict | None = field(default=None, repr=False)
 
     def rows_of(self, photo: str) -> np.ndarray:

@@ -105,9 +105,9 @@ class _Section:
         v = self.data.get(key)
         if not isinstance(v, list) or not v:
             raise InputError(f"{self._where(key)} should be a non-empty list of photo ids, got {v!r}")
-        out = [str(x) if isinstance(x, (int, str)) and not isinstance(x, bool) else None for x in v]
-        if None in out:
+        if not all(isinstance(x, (int, str)) and not isinstance(x, bool) for x in v):
             raise InputError(f"{self._where(key)}: photo ids must be strings, got {v!r}")
+        out = [str(x) for x in v]
         for x in out:
             check_id(x, self._where(key))
         return out
@@ -146,6 +146,7 @@ def _read_camera(sec: _Section) -> Camera:
             f"{sec.file}: [{sec.name}] radial_distortion_radius_mm and radial_distortion_um go together"
         )
     if r_tab is not None:
+        assert dr_tab is not None  # checked above: the two go together
         if len(r_tab) != len(dr_tab) or len(r_tab) < 2:
             raise InputError(
                 f"{sec.file}: [{sec.name}] the radial distortion table needs ≥ 2 radii with as many values; "
@@ -367,6 +368,7 @@ def _read_image_points(path: Path) -> ImagePoints:
             t.number(i, "sigma", required=False)
         if check == 5:
             raise InputError(f"{t.where(i)}: sigma must be positive, got {sigma[i]}")
+        assert dup is not None  # check 6: the repeat
         raise InputError(
             f"{t.where(i)}: point {str(point[i])!r} on photo {str(photo[i])!r} is measured twice "
             f"(also line {int(t.lines[dup[1]])})"
@@ -573,8 +575,8 @@ def _check(project: Project) -> None:
             continue
         rows = fid_rows.get(p, np.zeros(0, dtype=int))
         need = IO_MODELS[cam.interior_orientation]
-        for r in rows:
-            if fid.mark[r] not in cam.fiducials_mm:
+        for r in rows:  # none without fiducial marks
+            if fid is not None and fid.mark[r] not in cam.fiducials_mm:
                 raise InputError(
                     f"{fid.where[r]}: mark {str(fid.mark[r])!r} is not a fiducial of camera {cam.name!r} "
                     f"(marks: {', '.join(cam.fiducials_mm)})"

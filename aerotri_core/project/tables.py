@@ -17,7 +17,7 @@ from __future__ import annotations
 import codecs
 import csv
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import chain, islice
 from pathlib import Path
@@ -31,7 +31,7 @@ _BLOCK_BYTES = 1 << 22  # bytes decoded at a time
 _OK, _EMPTY, _NOT_NUMBER, _NOT_FINITE = 0, 1, 2, 3
 
 
-class Where(Sequence):
+class Where(Sequence[str]):
     """``"file, line n"`` of every row, made on demand (no string per row is kept)."""
 
     def __init__(self, name: str, lines: np.ndarray):
@@ -194,7 +194,7 @@ class _Source:
         self.path, self.what = path, what
         self.has_nul = False
 
-    def blocks(self, split: bool = True) -> Iterator[list[str]]:
+    def blocks(self, split: bool = True) -> Generator[list[str], None, None]:
         dec = codecs.getincrementaldecoder("utf-8")()
         fed = 0
         carry = ""
