@@ -190,9 +190,15 @@ class ExportRequest:
 
 class Importer(Protocol):
     name: str  # the command line's FORMAT
-    aliases: tuple[str, ...]
-    request_type: type
     summary: str  # one line for --help
+
+    @property
+    def aliases(self) -> tuple[str, ...]:
+        """Other names of the FORMAT."""
+
+    @property
+    def request_type(self) -> type:
+        """The typed request ``read`` takes (a dataclass)."""
 
     def read(self, request) -> ImportedProject | ImportedControl:
         """Read and convert; raises InputError naming the file and line. Writes nothing."""

@@ -51,10 +51,11 @@ def mark_check_points(control: list[ControlPoint], ids: tuple[str, ...], prefix:
 def make_strips(measured: list[str], specs: tuple[tuple[str, tuple[str, ...]], ...], flying_height_m: float,
                 ground_height_m: float) -> tuple[list[StripSpec], list[str]]:
     """The strips asked for (else one strip of all photos in natural order) and notes."""
-    notes = []
+    notes: list[str] = []
     if not specs:
         return [StripSpec("S1", sorted(measured, key=natural_key), flying_height_m, ground_height_m)], notes
-    strips, seen = [], {}
+    strips: list[StripSpec] = []
+    seen: dict[str, str] = {}
     for name, photos in specs:
         for p in photos:
             if p not in measured:
@@ -121,15 +122,16 @@ def flight_heights(block: BlockOptions, camera: CameraSpec, image_points, contro
 
 def camera_spec(cam: PixelCamera, what: str) -> CameraSpec:
     """The camera of the request, checked; ``what`` (odm, dbat) names the format in messages."""
-    missing = [flag for flag, v in (("--focal-mm", cam.focal_mm), ("--pixel-size-mm", cam.pixel_size_mm),
-                                    ("--image-size-px W H", cam.image_size_px)) if v is None]
-    if missing:
+    focal_mm, pixel_mm, size_px = cam.focal_mm, cam.pixel_size_mm, cam.image_size_px
+    if focal_mm is None or pixel_mm is None or size_px is None:
+        missing = [flag for flag, v in (("--focal-mm", focal_mm), ("--pixel-size-mm", pixel_mm),
+                                        ("--image-size-px W H", size_px)) if v is None]
         raise InputError(
             f"{what}: the camera is needed and {what} files do not hold it: give {' '.join(missing)} "
             f"(image points are pixels; the focal length and the pixel size in mm, the image size in pixels)"
         )
-    w, h = cam.image_size_px
-    for flag, v in (("--focal-mm", cam.focal_mm), ("--pixel-size-mm", cam.pixel_size_mm), ("--image-size-px", w),
+    w, h = size_px
+    for flag, v in (("--focal-mm", focal_mm), ("--pixel-size-mm", pixel_mm), ("--image-size-px", w),
                     ("--image-size-px", h)):
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"{flag} must be positive, got {v}")
@@ -139,13 +141,19 @@ def camera_spec(cam: PixelCamera, what: str) -> CameraSpec:
     if cam.principal_point_mm is not None and cam.principal_point_corner_mm is not None:
         raise InputError("give --principal-point-mm or --principal-point-corner-mm, not both")
     if cam.principal_point_mm is not None:
-        pp = tuple(cam.principal_point_mm)
+        pp = _pair(cam.principal_point_mm)
     elif cam.principal_point_corner_mm is not None:
         cx, cy = cam.principal_point_corner_mm  # from the top-left corner, y down (PhotoModeler, DBAT)
-        pp = (round(cx - w * cam.pixel_size_mm / 2.0, 12), round(h * cam.pixel_size_mm / 2.0 - cy, 12))
-    return CameraSpec(cam.focal_mm, cam.pixel_size_mm, (int(w), int(h)), pp,
+        pp = (round(cx - w * pixel_mm / 2.0, 12), round(h * pixel_mm / 2.0 - cy, 12))
+    return CameraSpec(focal_mm, pixel_mm, (int(w), int(h)), pp,
                       tuple(cam.radial_k) if cam.radial_k else None,
-                      tuple(cam.decentering_p) if cam.decentering_p else None)
+                      _pair(cam.decentering_p) if cam.decentering_p else None)
+
+
+def _pair(values: tuple[float, float]) -> tuple[float, float]:
+    """Two numbers (a tuple or a list of two) as a tuple."""
+    a, b = values
+    return (a, b)
 
 
 def assemble(fmt: str, block: BlockOptions, sources: list[Path], crs: str, camera: CameraSpec,

@@ -14,7 +14,7 @@ from ..errors import InputError
 from ..geometry.crs import LOCAL, is_local, parse_crs
 from .base import DbatImport, ImagePointsFile
 from .block import assemble, camera_spec, flag, mark_check_points, natural_key
-from .imported import ControlPoint, ImagePoint, ImportedProject
+from .imported import ControlPoint, ImagePoint, ImportedProject, triple
 from .text import NAN, data_lines, fields, number, sigma, where
 
 FIXED_SIGMA_M = 1e-4  # DBAT's sigma 0 ("fixed") becomes this
@@ -23,7 +23,8 @@ FIXED_SIGMA_M = 1e-4  # DBAT's sigma 0 ("fixed") becomes this
 def read_dbat_control(path) -> list[ControlPoint]:
     """``id, label, X, Y, Z, sX, sY, sZ`` (or ``id, label, X, Y, Z``), metres; ``#`` comments."""
     path = Path(path)
-    out, seen = [], {}
+    out: list[ControlPoint] = []
+    seen: dict[str, int] = {}
     for n, text in data_lines(path, "control"):
         f, w = fields(text), where(path, n)
         if len(f) not in (5, 8):
@@ -31,9 +32,9 @@ def read_dbat_control(path) -> list[ControlPoint]:
         if f[0] in seen:
             raise InputError(f"{w}: control point {f[0]!r} appears twice (also line {seen[f[0]]})")
         seen[f[0]] = n
-        xyz = tuple(number(v, w, c) for v, c in zip(f[2:5], "XYZ"))
-        sig = tuple(sigma(v, w, c) for v, c in zip(f[5:8], ("sX", "sY", "sZ"))) if len(f) == 8 else (NAN,) * 3
-        sig = tuple(FIXED_SIGMA_M if s == 0 else s for s in sig)
+        xyz = triple(number(v, w, c) for v, c in zip(f[2:5], "XYZ"))
+        given = tuple(sigma(v, w, c) for v, c in zip(f[5:8], ("sX", "sY", "sZ"))) if len(f) == 8 else (NAN,) * 3
+        sig = triple(FIXED_SIGMA_M if s == 0 else s for s in given)
         out.append(ControlPoint(f[0], xyz, "XYZ", sig, f[1]))
     if not out:
         raise InputError(f"{path.name}: no control points")
@@ -43,7 +44,8 @@ def read_dbat_control(path) -> list[ControlPoint]:
 def read_dbat_image_points(path, sigma_px: float = NAN) -> list[ImagePoint]:
     """``id, image, x, y`` in pixels (origin at the top-left corner of the top-left pixel)."""
     path = Path(path)
-    out, seen = [], {}
+    out: list[ImagePoint] = []
+    seen: dict[tuple[str, str], int] = {}
     for n, text in data_lines(path, "image points"):
         f, w = fields(text), where(path, n)
         if len(f) != 4:
@@ -88,7 +90,8 @@ class DbatImporter:
             raise InputError("dbat: give the image points with --image-points FILE[:SIGMA_PX] (one or more)")
         camera = camera_spec(request.camera, "dbat")
         block = request.block
-        image_points, seen = [], {}
+        image_points: list[ImagePoint] = []
+        seen: dict[tuple[str, str], str] = {}
         for spec in request.image_points:
             sigma_px = spec.sigma_px if spec.sigma_px is not None else block.image_sigma_px
             for ip in read_dbat_image_points(spec.path, NAN if sigma_px is None else sigma_px):

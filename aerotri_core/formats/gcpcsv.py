@@ -20,7 +20,7 @@ from ..errors import InputError
 from ..geometry.crs import WGS84, choose_project_crs, transform_enh
 from .base import GcpCsvImport
 from .block import mark_check_points
-from .imported import ControlPoint, ImportedControl
+from .imported import ControlPoint, ImportedControl, triple
 from .text import NAN, data_lines, number, sigma, where
 
 if sys.version_info >= (3, 11):
@@ -96,7 +96,9 @@ def read_gcp_csv(path) -> tuple[list[ControlPoint], list[str], bool]:
     delimiter = next((d for d in (",", ";", "\t") if d in head), None)
     cols = _gcp_header(_split_csv_line(head, delimiter), where(path, head_n))
     geographic = cols.pop("geographic", None) is not None
-    out, rows_at, seen = [], [], {}
+    out: list[ControlPoint] = []
+    rows_at: list[str] = []
+    seen: dict[str, int] = {}
     for n, text in lines[1:]:
         cells, w = _split_csv_line(text, delimiter), where(path, n)
         if delimiter == ";":
@@ -112,7 +114,7 @@ def read_gcp_csv(path) -> tuple[list[ControlPoint], list[str], bool]:
         if pid in seen:
             raise InputError(f"{w}: point {pid!r} appears twice (also line {seen[pid]})")
         seen[pid] = n
-        enh = tuple(number(get(c), w, c, allow_nan=True) if get(c) else NAN for c in "ENH")
+        enh = triple(number(get(c), w, c, allow_nan=True) if get(c) else NAN for c in "ENH")
         sxy = sigma(get("sigma_xy"), w, "sigma_xy")
         sig = (sigma(get("sigma_E"), w, "sigma_E") if "sigma_E" in cols else sxy,
                sigma(get("sigma_N"), w, "sigma_N") if "sigma_N" in cols else sxy,
@@ -173,7 +175,7 @@ class GcpCsvImporter:
             crs = choose_project_crs(source, enh[:, :2], target, rows_at[0])
             enh = transform_enh(source, crs, enh, rows_at)
             for c, e in zip(control, enh):
-                c.enh = tuple(float(v) for v in e)
+                c.enh = triple(e)
             notes.append(f"transformed from {source} to {crs}")
         mark_check_points(control, request.check, request.check_prefix)
         notes.append(f"{len(control)} control points ({sum(c.type == 'CHECK' for c in control)} check)")

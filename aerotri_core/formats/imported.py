@@ -51,6 +51,12 @@ class ImagePoint:
     sigma_px: float = NAN
 
 
+def triple(values) -> tuple[float, float, float]:
+    """Three numbers (E, N, H; X, Y, Z; their sigmas) as a tuple of floats."""
+    a, b, c = values
+    return (float(a), float(b), float(c))
+
+
 @dataclass
 class ControlPoint:
     point: str

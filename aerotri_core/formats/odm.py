@@ -18,7 +18,7 @@ from ..errors import InputError
 from ..geometry.crs import choose_project_crs, epsg_or_proj4, is_local, parse_odm_crs, transform_enh
 from .base import OdmImport
 from .block import assemble, camera_spec, flag, mark_check_points, natural_key
-from .imported import ControlPoint, ImagePoint, ImportedProject, PhotoPosition
+from .imported import ControlPoint, ImagePoint, ImportedProject, PhotoPosition, triple
 from .text import NAN, data_lines, number, sigma, where
 
 DEFAULT_ODM_SIGMA_PX = 1.0  # a GCP clicked in an image: one pixel
@@ -66,7 +66,9 @@ def read_gcp_list(path) -> GcpList:
 def gcp_point_ids(gcps: GcpList) -> list[str]:
     """A point id per row: the gcp_name, else ``GCP1``, ``GCP2``… per distinct coordinates (as
     OpenSfM groups unnamed rows)."""
-    ids, by_xyz, first = [], {}, {}
+    ids: list[str] = []
+    by_xyz: dict[tuple, str] = {}
+    first: dict[str, GcpObservation] = {}
     for r in gcps.rows:
         if r.name is not None:
             pid = r.name
@@ -100,7 +102,8 @@ def read_geo_txt(path) -> tuple[str, list[GeoRow]]:
     if not lines:
         raise InputError(f"{path.name}: empty; the first line must name the CRS, then one row per image")
     crs = parse_odm_crs(lines[0][1], where(path, lines[0][0]))
-    rows, seen = [], {}
+    rows: list[GeoRow] = []
+    seen: dict[str, int] = {}
     for n, text in lines[1:]:
         f = text.split()
         w = where(path, n)
@@ -125,7 +128,7 @@ def read_odm_photos(path, crs: str, measured: list[str], notes: list[str]) -> li
     geo_crs, rows = read_geo_txt(path)
     enh = transform_enh(geo_crs, crs, np.array([r.xyz for r in rows], dtype=float).reshape(-1, 3),
                         [where(Path(path), r.line) for r in rows])
-    photos = [PhotoPosition(r.image, tuple(float(v) for v in e), r.horizontal_m, r.vertical_m)
+    photos = [PhotoPosition(r.image, triple(e), r.horizontal_m, r.vertical_m)
               for r, e in zip(rows, enh) if r.image in measured]
     skipped = len(rows) - len(photos)
     notes.append(f"{Path(path).name}: positions of {len(photos)} photos; yaw/pitch/roll are not used")
@@ -155,11 +158,12 @@ class OdmImporter:
         for pid, e in zip(ids, enh):
             if pid not in seen:  # geo_z NaN: a horizontal-only (XY) point
                 seen.add(pid)
-                control.append(ControlPoint(pid, tuple(float(v) for v in e), "XYZ" if math.isfinite(e[2]) else "XY"))
+                control.append(ControlPoint(pid, triple(e), "XYZ" if math.isfinite(e[2]) else "XY"))
         mark_check_points(control, request.check, request.check_prefix)
         block = request.block
         sigma_px = block.image_sigma_px if block.image_sigma_px is not None else DEFAULT_ODM_SIGMA_PX
-        image_points, obs_line = [], {}
+        image_points: list[ImagePoint] = []
+        obs_line: dict[tuple[str, str], int] = {}
         for pid, r, w in zip(ids, gcps.rows, rows_at):
             key = (r.image, pid)
             if key in obs_line:

@@ -132,7 +132,7 @@ class OrthorityExporter:
         prj = prj_text(solution.crs)
         if prj is not None:
             out["exterior.prj"] = prj + "\n"
-        if project is not None:
+        if project is not None and photo_camera is not None:  # photo_camera: the project's
             used = {c: project.cameras[c] for c in dict.fromkeys(photo_camera.values())}
             out["interior.yaml"] = orthority_interior_yaml(used, Path(project.path).name)
         return out

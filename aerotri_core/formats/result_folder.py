@@ -60,7 +60,8 @@ def solution_from_results(result_dir) -> Solution:
 def _check_counts(d: Path, report: dict, photos: list, points: list) -> None:
     """photos.csv and points.csv must hold as many rows as report.json says were solved (a table cut
     short, or from another run, would export fewer photos than the result has)."""
-    counts = report.get("counts") if isinstance(report.get("counts"), dict) else {}
+    given = report.get("counts")
+    counts = given if isinstance(given, dict) else {}
     for name, rows in (("photos", photos), ("points", points)):
         want = counts.get(name)
         if name == "points" and not (d / "points.csv").exists():

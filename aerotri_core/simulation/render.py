@@ -546,7 +546,7 @@ def render(sim: SimResult, sim_options: SimOptions, options: RenderOptions | Non
                               sc.size_px[1], *[float(v) for v in sc.at.ravel()]])
         else:
             scan_rows.append([sc.photo, "0", "false", sc.size_px[0], sc.size_px[1], *[math.nan] * 6])
-    seen = {}
+    seen: dict[str, int] = {}
     for r in img_rows:
         seen[r[1]] = seen.get(r[1], 0) + 1
 
