@@ -43,7 +43,7 @@ def execute(args: argparse.Namespace) -> int:
 
     if gdal.GetCacheMax() > GDAL_CACHE_BYTES:
         gdal.SetCacheMax(GDAL_CACHE_BYTES)
-    last = {"msg": None}
+    last: dict[str, str | None] = {"msg": None}
 
     def show(fraction: float, message: str) -> None:
         if not args.quiet and message != last["msg"]:

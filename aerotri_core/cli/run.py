@@ -20,7 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _progress_printer(quiet: bool):
     if quiet:
         return None
-    last = {"msg": None}
+    last: dict[str, str | None] = {"msg": None}
 
     def show(fraction: float, message: str):
         stage = message.split(":")[0]

@@ -261,7 +261,7 @@ def adjust(strips: list[StripPoints], control: PolyControl, degree: int | None =
         share = {name: max(float(np.max(np.sum(null_p[p0:p1] ** 2, axis=0), initial=0.0)),
                            float(np.max(np.sum(null_h[h0:h1] ** 2, axis=0), initial=0.0)))
                  for name, (p0, p1, h0, h1) in cols.items()}  # the strips in the undetermined directions
-        bad = [name for name, v in share.items() if v > 0.05] or [max(share, key=share.get)]
+        bad = [name for name, v in share.items() if v > 0.05] or [max(share, key=lambda name: share[name])]
         if degree is not None or all(degrees[b] == 1 for b in bad):
             raise SolutionError(
                 f"strip(s) {', '.join(repr(b) for b in bad)}: the control and tie points do not determine the "

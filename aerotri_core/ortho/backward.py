@@ -56,7 +56,7 @@ class PhotoProjector:
     def pixel_mm(self) -> float:
         """The size of a scan pixel on the photo, mm."""
         if self.film:
-            return self.model.io.unit_mm()
+            return self.model.film_io().unit_mm()
         return self.model.camera.pixel_size_mm
 
     def format_corners_mm(self, n_per_side: int = 9) -> np.ndarray:

@@ -78,10 +78,11 @@ class DemSurface:
 
         self.path = Path(path)
         self.reader = open_raster(self.path, "DEM")
-        self.grid = self.reader.grid()
-        if self.grid is None:
+        grid = self.reader.grid()
+        if grid is None:
             raise InputError(f"DEM {self.path}: a north-up grid with square pixels is needed (no geotransform, "
                              "or a rotated one)")
+        self.grid = grid
         local = project_crs.strip().upper() == "LOCAL"
         self._to_dem = self._vertical = None
         if not self.reader.wkt:

@@ -94,6 +94,7 @@ def _solve(project: Project, prog: Progress, overrides: dict | None) -> Solution
             control = local_control(project, frame, ground)
             ground, stats, residuals = run_bundle(project, refined, control, ground, frame, prog)
     prog.stage("outputs")
+    assert ground is not None  # the strip method's, else (method "bundle") the bundle's
     solution = solution_from(project, refined, frame, control, strips, ground, ao, stats, residuals)
     prog.finish()
     solution.report["timings_s"] = {k: round(v, 4) for k, v in prog.timings.items()}

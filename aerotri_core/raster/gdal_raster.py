@@ -21,6 +21,7 @@ import os
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -428,7 +429,7 @@ def polygonize_labels(labels: np.ndarray, grid: GridSpec, wkt: str, names: list[
             raise InputError(f"{path} cannot be created: {gdal.GetLastErrorMsg()}")
         olyr = out.CreateLayer(layer_name, srs, ogr.wkbMultiPolygon)
         olyr.CreateField(ogr.FieldDefn("photo", ogr.OFTString))
-        merged: dict[int, object] = {}
+        merged: dict[int, Any] = {}  # ogr.Geometry
         for feat in lyr:
             k = feat.GetField("label")
             g = feat.GetGeometryRef().Clone()

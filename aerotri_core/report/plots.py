@@ -466,10 +466,11 @@ def plot_w_histogram(d: PlotData):
     w_img, w_ctl = w_img[np.isfinite(w_img)], w_ctl[np.isfinite(w_ctl)]
     if not len(w_img) and not len(w_ctl):
         return None
-    crit = b.get("critical_w")
-    finite_crit = isinstance(crit, (int, float)) and not isinstance(crit, bool) and math.isfinite(crit)
+    given = b.get("critical_w")
+    crit = (float(given) if isinstance(given, (int, float)) and not isinstance(given, bool)
+            and math.isfinite(given) else None)
     allw = np.concatenate([w_img, w_ctl])
-    lim = max(float(np.max(np.abs(allw))), float(crit) if finite_crit else 0.0) * 1.1
+    lim = max(float(np.max(np.abs(allw))), crit if crit is not None else 0.0) * 1.1
     bins = np.linspace(-lim, lim, 61)
     h_img, h_ctl = np.histogram(w_img, bins)[0], np.histogram(w_ctl, bins)[0]
     width, height = 10.0, 4.4
@@ -483,7 +484,7 @@ def plot_w_histogram(d: PlotData):
     xs = np.linspace(-lim, lim, 400)
     ax.plot(xs, len(allw) * bw * np.exp(-xs**2 / 2) / math.sqrt(2 * math.pi), color="k",
             linewidth=1, label="N(0, 1) expected")
-    if finite_crit:
+    if crit is not None:
         n_out = int(np.sum(np.abs(allw) > crit))
         for s in (-1, 1):
             ax.axvline(s * crit, color="#d50000", linestyle="--", linewidth=1.3,

@@ -10,7 +10,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ..atomic import remove_stale_staging, staged, write_text_files  # noqa: F401  (re-exported)
 from ..geometry.crs import is_local, urn
@@ -49,7 +51,7 @@ def geojson(solution: Solution, table: str) -> dict:
         props = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
         feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [r["E"], r["N"], r["H"]]},
                       "properties": props})
-    out = {"type": "FeatureCollection", "name": f"{solution.name} {table}", "features": feats}
+    out: dict[str, Any] = {"type": "FeatureCollection", "name": f"{solution.name} {table}", "features": feats}
     if not is_local(solution.crs):
         out["crs"] = {"type": "name", "properties": {"name": urn(solution.crs)}}
     return out
@@ -59,7 +61,7 @@ def footprints_geojson(solution: Solution) -> dict:
     """Photo footprints as GeoJSON polygons in the project CRS."""
     feats = [{"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [f["ring"]]},
               "properties": {"photo": f["photo"], "strip": f["strip"]}} for f in solution.footprints]
-    out = {"type": "FeatureCollection", "name": f"{solution.name} footprints", "features": feats}
+    out: dict[str, Any] = {"type": "FeatureCollection", "name": f"{solution.name} footprints", "features": feats}
     if not is_local(solution.crs):
         out["crs"] = {"type": "name", "properties": {"name": urn(solution.crs)}}
     return out
@@ -82,6 +84,7 @@ def write_outputs(solution: Solution, out_dir) -> list[Path]:
                 json.dump(_clean(geojson(solution, table)), fh, allow_nan=False)
         with open(stage / "footprints.geojson", "w", encoding="utf-8") as fh:
             json.dump(_clean(footprints_geojson(solution)), fh, allow_nan=False)
+        write_html: Callable[[Solution, Any], None] | None
         try:
             from ..report.html import write_html
         except ImportError:

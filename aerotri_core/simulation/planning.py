@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -110,7 +111,7 @@ def evaluate_draws(options, draws: int = 20, methods=("strip", "bundle"), work_d
     if draws < 1:
         raise ValueError("draws must be at least 1")
     per: dict[str, list[dict]] = {m: [] for m in methods}
-    predicted: list[dict] = []
+    predicted: list[tuple[dict, dict]] = []  # per draw: (check points, all points) of _predicted
     errors: dict[str, str] = {}
     with tempfile.TemporaryDirectory(dir=work_dir) as tmp:
         for d in range(draws):
@@ -138,7 +139,7 @@ def evaluate_draws(options, draws: int = 20, methods=("strip", "bundle"), work_d
         if not per[method]:
             out["methods"][method] = {"error": errors.get(method, "no draw solved")}
             continue
-        entry = {k: _stats(per[method], k) for k in ("points", "check_points", "camera_stations")}
+        entry: dict[str, Any] = {k: _stats(per[method], k) for k in ("points", "check_points", "camera_stations")}
         s0 = np.array([v["sigma0"] for v in per[method] if v["sigma0"] is not None], dtype=float)
         entry["sigma0"] = {"mean": float(np.mean(s0)), "sd": float(np.std(s0, ddof=1)) if len(s0) > 1 else 0.0}
         for key, i in (("predicted_check_points", 0), ("predicted_points", 1)):

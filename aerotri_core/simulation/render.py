@@ -246,7 +246,9 @@ class _Terrain:
 
     def __init__(self, path: Path, what: str = "DEM"):
         self.reader = open_raster(path, what)
-        self.grid = self.reader.grid()
+        grid = self.reader.grid()
+        assert grid is not None  # the DEM the renderer wrote itself: north-up (_write_grid)
+        self.grid: GridSpec = grid
 
     def height(self, e_m: np.ndarray, n_m: np.ndarray) -> np.ndarray:
         col, row = self.grid.pixel_of(e_m, n_m)

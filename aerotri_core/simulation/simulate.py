@@ -344,7 +344,7 @@ def _place(geod, lines, strip, across, height, lo, hi, wide, required, central, 
     A row that no candidate shows in all its photos (tilts skew the overlaps) searches
     again across the whole footprint (± ``retry_m``).
     """
-    def geodetic(along, off):
+    def geodetic(along: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lat, lon = np.empty(along.size), np.empty(along.size)
         for j in range(along.size):
             p = lines[strip[j]].Position(along[j])
