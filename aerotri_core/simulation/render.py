@@ -246,7 +246,9 @@ class _Terrain:
 
     def __init__(self, path: Path, what: str = "DEM"):
         self.reader = open_raster(path, what)
-        self.grid = self.reader.grid()
+        grid = self.reader.grid()
+        assert grid is not None  # the DEM the renderer wrote itself: north-up (_write_grid)
+        self.grid: GridSpec = grid
 
     def height(self, e_m: np.ndarray, n_m: np.ndarray) -> np.ndarray:
         col, row = self.grid.pixel_of(e_m, n_m)
@@ -546,7 +548,7 @@ def render(sim: SimResult, sim_options: SimOptions, options: RenderOptions | Non
                               sc.size_px[1], *[float(v) for v in sc.at.ravel()]])
         else:
             scan_rows.append([sc.photo, "0", "false", sc.size_px[0], sc.size_px[1], *[math.nan] * 6])
-    seen = {}
+    seen: dict[str, int] = {}
     for r in img_rows:
         seen[r[1]] = seen.get(r[1], 0) + 1
 
