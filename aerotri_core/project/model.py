@@ -60,6 +60,8 @@ class Strip:
 
 def group_rows(keys: np.ndarray) -> dict[str, np.ndarray]:
     """Row indices of each distinct key, in file order, in one O(M log M) pass."""
+    if len(keys) == 0:
+        return {}
     order = np.argsort(keys, kind="stable")
     sorted_keys = keys[order]
     cuts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1], True])
