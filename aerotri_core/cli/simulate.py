@@ -65,7 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         p.add_argument(flag, dest=dest, type=typ, help=text)
     p.add_argument("--camera", choices=["film", "digital", "mm"],
                    help="film: fiducials, comparator mm; digital: pixels; mm: photo mm (default film)")
-    p.add_argument("--control", help="control layout: ends_middle | every:K | edges | none (default ends_middle)")
+    p.add_argument("--control", help="control layout: ends_middle | every:K | edges | one | none (default ends_middle)")
     for flag, dest, text in OFF_OPTIONS:
         p.add_argument(flag, dest=dest, action="store_const", const=False, help=text)
     for flag, dest, text in ON_OPTIONS:
@@ -120,6 +120,9 @@ def execute(args: argparse.Namespace) -> int:
     from ..errors import AerotriError
     from ..simulation.simulate import simulate
 
+    if not 1 <= args.draws <= 1000:  # before anything is written
+        print(f"simulate: --draws must be between 1 and 1000, got {args.draws}", file=sys.stderr)
+        return 2
     options = options_from_args(args)
     render_options = render_options_from_args(args)
     try:
@@ -138,9 +141,6 @@ def execute(args: argparse.Namespace) -> int:
     if args.evaluate and args.draws > 1:
         from ..simulation.planning import draws_summary_lines, write_draws_evaluation
 
-        if args.draws > 1000:
-            print("error: --draws must be at most 1000", file=sys.stderr)
-            return 2
         for line in draws_summary_lines(write_draws_evaluation(args.out, options, args.draws)):
             print(line, file=sys.stderr)
     elif args.evaluate:
