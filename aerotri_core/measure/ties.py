@@ -173,6 +173,63 @@ class _PairMatches:
     affine_px: np.ndarray | None = None  # numpy path: overview px of A → of B (3×2), no turn
 
 
+@dataclass
+class _Transfer:
+    """A pair's plane-projective transfer of photo mm (DLT on its RANSAC inliers) and how far its
+    matches lie from it: beyond ``tol_mm`` an observation is a gross blunder (a false match that
+    the epipolar test cannot see, e.g. along the base of a straight strip, where the epipolar
+    lines of three photos coincide)."""
+
+    h: np.ndarray  # 3×3
+    tol_mm: float
+
+    def apply(self, xy_mm: np.ndarray) -> np.ndarray:
+        q = np.column_stack([xy_mm, np.ones(len(xy_mm))]) @ self.h.T
+        return q[:, :2] / q[:, 2:3]
+
+
+TRANSFER_TOL_FLOOR_MM = 2.0  # the relief parallax of a plane transfer stays within a few mm of the photo
+
+
+def _fit_transfer(a_mm: np.ndarray, b_mm: np.ndarray) -> _Transfer | None:
+    """The homography a → b (normalised DLT, Hartley & Zisserman 2003, alg. 4.2) and its tolerance:
+    4 × the 95th percentile of the matches' own residuals (their relief parallax), at least
+    TRANSFER_TOL_FLOOR_MM."""
+    if len(a_mm) < 8:
+        return None
+
+    def norm(x):
+        c = x.mean(0)
+        d = float(np.mean(np.hypot(*(x - c).T))) or 1.0
+        t = np.array([[np.sqrt(2) / d, 0, -np.sqrt(2) / d * c[0]], [0, np.sqrt(2) / d, -np.sqrt(2) / d * c[1]],
+                      [0, 0, 1]])
+        return t, (np.column_stack([x, np.ones(len(x))]) @ t.T)[:, :2]
+
+    ta, na = norm(a_mm)
+    tb, nb = norm(b_mm)
+    rows = []
+    for (x, y), (u, v) in zip(na, nb):
+        rows.append([-x, -y, -1, 0, 0, 0, u * x, u * y, u])
+        rows.append([0, 0, 0, -x, -y, -1, v * x, v * y, v])
+    _, _, vt = np.linalg.svd(np.asarray(rows, float))
+    h = np.linalg.inv(tb) @ vt[-1].reshape(3, 3) @ ta
+    if not np.isfinite(h).all() or abs(h[2, 2]) < 1e-12:
+        return None
+    tr = _Transfer(h / h[2, 2], 0.0)
+    resid = np.hypot(*(tr.apply(a_mm) - b_mm).T)
+    tr.tol_mm = max(4.0 * float(np.percentile(resid, 95)), TRANSFER_TOL_FLOOR_MM)
+    return tr
+
+
+def _transfer_consistent(tp: TiePoint, frames: dict, transfers: dict[tuple[str, str], _Transfer]) -> bool:
+    """Every pair of the point's observations with a pair transfer agrees with it within its tolerance."""
+    mm = {p: frames[p].mm_from_px(np.asarray(xy, float)[None])[0] for p, xy in tp.xy_px.items()}
+    for (a, b), tr in transfers.items():
+        if a in mm and b in mm and float(np.hypot(*(tr.apply(mm[a][None])[0] - mm[b]))) > tr.tol_mm:
+            return False
+    return True
+
+
 def _valid_near(ov: AlignedOverview, cr: np.ndarray, radius: int) -> np.ndarray:
     """True where the overview has data within ``radius`` px of each position."""
     bad = ~np.isfinite(ov.data)
@@ -610,6 +667,11 @@ def match_tie_points(request: TieRequest) -> TieResult:
             counts[(a, b)] = 0 if m is None else len(m.xy_a_mm)
             if m is not None and (len(m.xy_a_mm) >= 12 or (a, b) in within):
                 matches.append(m)
+        transfers = {}
+        for m in matches:
+            tr = _fit_transfer(m.xy_a_mm, m.xy_b_mm)
+            if tr is not None:
+                transfers[(m.a, m.b)] = tr
         tracks = _tracks(matches, 1.0 * s)
         strip_order = {p: i for s_ in project.strips for i, p in enumerate(s_.photos)}
         models = [(st.photos[i], st.photos[i + 1]) for st in project.strips for i in range(len(st.photos) - 1)]
@@ -642,6 +704,8 @@ def match_tie_points(request: TieRequest) -> TieResult:
                         continue
                     if ti not in refined:
                         refined[ti] = _refine_track(photos, backend, tracks[ti], strip_order, req)
+                        if refined[ti] is not None and not _transfer_consistent(refined[ti], frames, transfers):
+                            refined[ti] = None  # a gross false match in the track
                     tp = refined[ti]
                     if tp is not None and a in tp.xy_px and b in tp.xy_px:
                         chosen.append(tp)
