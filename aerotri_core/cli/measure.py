@@ -18,7 +18,7 @@ HELP = "automatic measurement on the scans: fiducial marks, then tie points (see
 def _progress(quiet: bool):
     if quiet:
         return None
-    last = {"m": None}
+    last: dict[str, str | None] = {"m": None}
 
     def show(fraction: float, message: str) -> None:
         if message != last["m"]:
@@ -98,15 +98,15 @@ def execute(args: argparse.Namespace) -> int:
         return 0
     from ..measure.ties import TieRequest, match_tie_points
 
-    res = match_tie_points(TieRequest(
+    ties = match_tie_points(TieRequest(
         project=args.project, per_model=args.per_model, backend=args.backend, overview_mm_per_px=args.overview_mm,
         template_px=args.template_px, min_correlation=args.min_correlation, id_prefix=args.id_prefix,
         out_table=args.out_table, progress=_progress(args.quiet)))
     if not args.quiet:
-        few = [f"{a}–{b} ({n})" for (a, b), n in res.per_model.items() if n < args.per_model]
-        print(f"{len(res.points)} tie points ({res.backend}); {res.kept_rows} rows kept; "
-              f"per model: min {min(res.per_model.values(), default=0)}", file=sys.stderr)
+        few = [f"{a}–{b} ({n})" for (a, b), n in ties.per_model.items() if n < args.per_model]
+        print(f"{len(ties.points)} tie points ({ties.backend}); {ties.kept_rows} rows kept; "
+              f"per model: min {min(ties.per_model.values(), default=0)}", file=sys.stderr)
         if few:
             print(f"warning: fewer than {args.per_model} points in model(s) {', '.join(few)}", file=sys.stderr)
-        print(f"wrote {res.table_path}", file=sys.stderr)
+        print(f"wrote {ties.table_path}", file=sys.stderr)
     return 0

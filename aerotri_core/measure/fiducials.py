@@ -51,7 +51,7 @@ from ..raster import RasterReader, open_raster
 from ..results.output import write_text_files
 from .correlate import Window, lsm, ncc_search, peaks
 from .matching_backend import Backend, get_backend
-from .overview import aligned_overview, overlap_shift
+from .overview import AlignedOverview, aligned_overview, overlap_shift
 from .scans import PhotoFrame, read_scan_project, write_csv_text
 from .templates import ORIENTATIONS, STYLES, Template, builtin_template, film_to_scan_linear, template_from_image
 
@@ -137,6 +137,7 @@ def _template_at(req: FiducialRequest, base: Template | None, style: str | None,
                  pixel_mm: float, factor: float, outward_px: np.ndarray) -> Template:
     """The template as it appears at a level (pixel ``pixel_mm``, ``factor`` scan px per level px)."""
     if base is None:
+        assert style is not None  # _load_template gives a style exactly when it gives no template
         return builtin_template(style, req.mark_size_mm, req.line_mm, pixel_mm, tuple(outward_px))
     t = base.oriented(orientation)
     if factor <= 1.0001:
@@ -192,7 +193,7 @@ class _Scan:
 
     def candidates(self, orientation: str, mark_mm: np.ndarray, place_px: np.ndarray) -> list[_Candidate]:
         outward = film_to_scan_linear(orientation) @ (mark_mm / (np.hypot(*mark_mm) or 1.0))
-        key_t = (self.style, tuple(np.round(outward, 3))) if self.base is None else (orientation,)
+        key_t: tuple[object, ...] = (self.style, tuple(np.round(outward, 3))) if self.base is None else (orientation,)
         if self.base is None and self.style != "notch":
             key_t = (self.style,)
         key = (round(place_px[0] / 4), round(place_px[1] / 4), key_t)
@@ -259,7 +260,7 @@ def _robust_choice(marks: list[str], calib: np.ndarray, cands: list[list[_Candid
         have = [i for i, c in enumerate(choice) if c is not None]
         if len(have) < 3:
             return choice
-        px = np.array([[choice[i].x, choice[i].y] for i in have])
+        px = np.array([[c.x, c.y] for c in choice if c is not None])  # the candidates of `have`, in order
         w = np.ones(len(have))
         for _irls in range(5):  # Huber-weighted affine px -> mm
             a = np.column_stack([px, np.ones(len(px))])
@@ -314,6 +315,11 @@ def _same_places(a: _Hypothesis, b: _Hypothesis, tol_px: float) -> bool:
         return False
     d = np.hypot(pa[:, None, 0] - pb[None, :, 0], pa[:, None, 1] - pb[None, :, 1])
     return bool((d.min(axis=1) < tol_px).all())
+
+
+def _nearest(places: dict[tuple[float, float], tuple[float, float, float]], x: float, y: float) -> tuple[float, float]:
+    """The key of ``places`` nearest (x, y) (the first of equals)."""
+    return min(places, key=lambda q: (q[0] - x) ** 2 + (q[1] - y) ** 2)
 
 
 def _prefer_first(orients: list[str], wanted: str) -> str:
@@ -372,7 +378,7 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
         raise InputError(f"first_orientation must be one of {', '.join(ORIENTATIONS)}, got {req.first_orientation!r}")
     strip_of = {p: s for s in project.strips for p in s.photos}
     results: list[PhotoFiducials] = []
-    previous: dict[str, tuple] = {}  # strip name -> (overview of the last photo done)
+    previous: dict[str, AlignedOverview] = {}  # strip name -> overview of the last photo done
     order = [p for p in project.photos if p in photos]
     for k, photo in enumerate(order):
         if req.cancel is not None and req.cancel():
@@ -401,7 +407,7 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
             group = [h for h in hyps if h.n_found == best.n_found and _same_places(h, best, tol)
                      and h.mean_score >= best.mean_score - 0.1]
             # the fine positions of the best hypothesis' places; other labellings permute them
-            fine = {}
+            fine: dict[tuple[float, float], tuple[float, float, float]] = {}
             for i, c in enumerate(best.choice):
                 if c is None:
                     continue
@@ -413,13 +419,12 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
 
             def fine_of(h: _Hypothesis, fine=fine) -> list[tuple[float, float, float] | None]:
                 """The fine positions in the labelling of hypothesis h (the same places, permuted)."""
-                out = []
+                out: list[tuple[float, float, float] | None] = []
                 for c in h.choice:
                     if c is None:
                         out.append(None)
                         continue
-                    near = min(fine, key=lambda q, c=c: (q[0] - c.x) ** 2 + (q[1] - c.y) ** 2)
-                    out.append(fine[near])
+                    out.append(fine[_nearest(fine, c.x, c.y)])
                 return out
 
             def io_of(pts, photo=photo, cam=cam, marks=marks) -> InteriorOrientation:
@@ -451,10 +456,11 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
                     f"{path.name} (scan {chosen.orientation}, template {style or (base.name if base else '?')}, "
                     f"NCC ≥ {req.min_score}, search ± {req.search_mm:g} mm); check the template, the scan "
                     "resolution or the orientation")
-            px = np.array([[p[0], p[1]] for p in pts])
+            found_pts = [p for p in pts if p is not None]  # all of pts: none is missing
+            px = np.array([[p[0], p[1]] for p in found_pts])
             io = _fit(photo, cam, marks, px)
             flagged = np.hypot(*io.residual_um.T) > req.threshold_um
-            mres = [MarkResult(m, float(px[i, 0]), float(px[i, 1]), float(pts[i][2]), io.residual_um[i],
+            mres = [MarkResult(m, float(px[i, 0]), float(px[i, 1]), float(found_pts[i][2]), io.residual_um[i],
                                bool(flagged[i])) for i, m in enumerate(marks)]
             res_um = 1000.0 * io.unit_mm()
             results.append(PhotoFiducials(photo, chosen.orientation, how, res_um, mres, io.rms_um, io))
@@ -462,10 +468,10 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
             previous[strip_of[photo].name] = aligned_overview(reader, _frame_of(photo, cam, io), _half_extent(cam),
                                                               ov_px)
     result = FiducialResult(results, None, backend.name)
-    for p in results:
-        for m in p.marks:
+    for pf in results:
+        for m in pf.marks:
             if m.flagged:
-                result.flagged.append((p.photo, m.mark, float(np.hypot(*m.residual_um))))
+                result.flagged.append((pf.photo, m.mark, float(np.hypot(*m.residual_um))))
     if req.write:
         target = Path(req.out_table) if req.out_table else project.fiducials_path
         if target is None:

@@ -104,6 +104,7 @@ class _Oriented:
         refined = refine(self.project)
         ios = {io.photo: io for io in refined.interior}
         self.frame = LocalFrame(self.project.crs, project_origin(self.project.control.enh))
+        assert req.solution_dir is not None  # predict() makes an _Oriented only with a solution_dir
         rows = _read_photos_csv(Path(req.solution_dir))
         self.pose = {}
         for p, r in rows.items():
@@ -138,6 +139,9 @@ class _Oriented:
             if self.dem is None:
                 break
             grid = self.dem.grid()
+            if grid is None:
+                raise InputError(f"DEM {self.dem.path}: a north-up grid with square pixels is needed (no "
+                                 "geotransform, or a rotated one)")
             v, ok = sample(self.dem, *grid.pixel_of(np.array([enh[0]]), np.array([enh[1]])))
             if not ok[0]:
                 raise InputError(f"the ray of the point on photo {photo!r} leaves the DEM")

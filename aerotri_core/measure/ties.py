@@ -255,6 +255,7 @@ class _FeatureCache:
         lo, hi = np.nanpercentile(ov.data, [0.5, 99.5]) if np.isfinite(ov.data).any() else (0, 255)
         img = np.clip((img - lo) / max(hi - lo, 1e-6) * 255.0, 0, 255)
         f = self.backend.features(img, 5000)
+        assert f is not None  # a _FeatureCache is made only for a backend with has_features
         ok = _valid_near(ov, f.xy, 8)
         feats = (f.xy[ok], f.descriptors[ok])
         self._f[photo] = feats
@@ -387,6 +388,7 @@ def _match_area(backend: Backend, photos: _Photos, a: str, b: str, turns=(0, 1, 
         dx, dy, peak = overlap_shift(ova.data[:h, :w], np.rot90(ovb.data[:h, :w], k))
         if best is None or peak > best[3]:
             best = (k, dx, dy, peak)
+    assert best is not None  # turn 0 is always among the turns tried (a strip: 0; across: 0 and 2)
     k, dx, dy, peak = best
     if prior is not None:
         k = 0
@@ -703,9 +705,10 @@ def match_tie_points(request: TieRequest) -> TieResult:
                     if ti in chosen_tracks:
                         continue
                     if ti not in refined:
-                        refined[ti] = _refine_track(photos, backend, tracks[ti], strip_order, req)
-                        if refined[ti] is not None and not _transfer_consistent(refined[ti], frames, transfers):
-                            refined[ti] = None  # a gross false match in the track
+                        tp = _refine_track(photos, backend, tracks[ti], strip_order, req)
+                        if tp is not None and not _transfer_consistent(tp, frames, transfers):
+                            tp = None  # a gross false match in the track
+                        refined[ti] = tp
                     tp = refined[ti]
                     if tp is not None and a in tp.xy_px and b in tp.xy_px:
                         chosen.append(tp)
