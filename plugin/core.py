@@ -145,10 +145,42 @@ def import_project(request):
     return module("formats").import_project(request)
 
 
+# --- the comparator dock (issue 19: aerotri_core.measure, aerotri_core.raster) -------------
+def open_scan(path, what: str = "scan"):
+    """A scan opened read-only (``raster.RasterReader``: windows of any overview level)."""
+    return module("raster").open_raster(path, what)
+
+
+def read_scan_project(path):
+    """The project's cameras, strips and scan paths before any measurement (measure.scans)."""
+    return module("measure.scans").read_scan_project(path)
+
+
+def measure_api():
+    """``aerotri_core.measure``: FiducialRequest/measure_fiducials, TieRequest/match_tie_points,
+    PredictRequest/predict_point, template_from_scan."""
+    return module("measure")
+
+
+def write_fiducial_table(result, path):
+    """Write a ``FiducialResult`` as the fiducial table, atomically (measure.fiducials)."""
+    return module("measure.fiducials").write_fiducial_table(result, path)
+
+
+def record_point(request):
+    """Write one measured point into the project's tables, atomically (measure.record)."""
+    return module("measure.record").record_point(request)
+
+
+def record_request(**kwargs):
+    """A ``measure.record.RecordRequest``."""
+    return module("measure.record").RecordRequest(**kwargs)
+
+
 __all__ = [
     "CORE_MODULE", "CORE_SOURCE", "COLUMNS", "AerotriError", "Cancelled", "InputError", "Solution", "__version__",
     "apply_edits", "colours", "control_types", "dumps_toml", "natural_key", "observation_use", "residual_vectors",
     "import_project", "load_document", "missing_dependency", "module", "photos_in_image_points", "read_fiducials_mm",
     "read_project", "relative_path", "replace_control", "run", "solve", "with_absolute_paths", "write_outputs",
-    "write_project_toml"
+    "write_project_toml", "open_scan", "read_scan_project", "measure_api", "record_point", "write_fiducial_table", "record_request"
 ]

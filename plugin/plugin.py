@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from qgis.core import QgsApplication
-from qgis.PyQt.QtCore import QCoreApplication, QLocale, QSettings, QTranslator
+from qgis.PyQt.QtCore import QCoreApplication, QLocale, QSettings, Qt, QTranslator
 from qgis.PyQt.QtGui import QIcon
 from qgis.PyQt.QtWidgets import QAction
 
@@ -53,6 +53,8 @@ class AerotriPlugin:
         self.provider: AerotriProvider | None = None
         self.action: QAction | None = None
         self.dialog = None  # the AerotriDialog, made on first use
+        self.comparator_action: QAction | None = None
+        self.comparator = None  # the ComparatorDock, made on first use
         self.translator: QTranslator | None = None
         self._install_translator()
 
@@ -83,6 +85,10 @@ class AerotriPlugin:
         self.action.triggered.connect(self.show_dialog)
         self.iface.addPluginToMenu(MENU, self.action)
         self.iface.addToolBarIcon(self.action)
+        self.comparator_action = QAction(tr("Comparator (measure on the scans)…"), self.iface.mainWindow())
+        self.comparator_action.setObjectName("aerotriComparatorAction")
+        self.comparator_action.triggered.connect(self.show_comparator)
+        self.iface.addPluginToMenu(MENU, self.comparator_action)
 
     def show_dialog(self) -> None:
         """Show (and make on first use) the aerotri dialog."""
@@ -94,8 +100,28 @@ class AerotriPlugin:
         self.dialog.raise_()
         self.dialog.activateWindow()
 
+    def show_comparator(self) -> None:
+        """Show (and make on first use) the comparator dock."""
+        if self.comparator is None:
+            from .gui.comparator.dock import ComparatorDock
+
+            self.comparator = ComparatorDock(self.iface, self.iface.mainWindow())
+            self.iface.addDockWidget(Qt.RightDockWidgetArea, self.comparator)
+        self.comparator.show()
+        self.comparator.raise_()
+
     def unload(self) -> None:
         """Remove everything :meth:`initGui` and :meth:`initProcessing` added."""
+        if self.comparator is not None:
+            self.comparator.cancel_task()
+            self.iface.removeDockWidget(self.comparator)
+            self.comparator.close_sources()
+            self.comparator.deleteLater()
+            self.comparator = None
+        if self.comparator_action is not None and self.iface is not None:
+            self.iface.removePluginMenu(MENU, self.comparator_action)
+            self.comparator_action.deleteLater()
+        self.comparator_action = None
         if self.dialog is not None:
             self.dialog.shutdown()
             self.dialog.close()

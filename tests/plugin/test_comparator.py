@@ -1,0 +1,180 @@
+"""The comparator dock in real QGIS, driven with pytest-qt through a person's session on a small
+rendered strip (3 film photos at 300 µm; scans 0°, 90° mirrored, 180°): open, zoom, magnifier,
+detect fiducials, accept, match tie points, measure one control point on two photos (clicked on
+one, predicted and refined on the other), its ground coordinates from a point layer and its
+height from the DEM, written into the project — every position against the renderer's truth.
+Screenshots go to /tmp/aerotri_comparator/."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from plugin_helpers import REPO, core_env
+from qgis.core import QgsFeature, QgsGeometry, QgsPointXY, QgsProject, QgsRasterLayer, QgsVectorLayer
+
+SHOTS = Path("/tmp/aerotri_comparator")
+MARK_MM = 4.8  # the renderer's mark at 300 µm: 16 px
+TASK_MS = 300_000
+
+
+def read(path) -> list[dict]:
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("comparator") / "strip"
+    proc = subprocess.run([sys.executable, "-m", "aerotri_core", "simulate", "--out", str(out), "--photos", "3",
+                           "--seed", "5", "--render", "--scan-resolution-um", "300", "--scan-orientations",
+                           "0,90m,180", "--fiducial-style", "cross"], cwd=REPO, env=core_env(),
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture()
+def project(rendered, tmp_path) -> tuple[Path, str]:
+    """A copy of the strip whose first XYZ point seen on 1001 and 1002 is unmeasured (no image
+    rows, no control row): the person measures it."""
+    copy = tmp_path / "strip"
+    shutil.copytree(rendered, copy)
+    truth = read(copy / "truth_image_points_px.csv")
+    seen = {(r["photo"], r["point"]) for r in truth}
+    point = next(r["point"] for r in read(copy / "control.csv")
+                 if r["type"] == "XYZ" and ("1001", r["point"]) in seen and ("1002", r["point"]) in seen)
+    rows = read(copy / "image_points.csv")
+    with open(copy / "image_points.csv", "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(r for r in rows if r["point"] != point)
+    rows = read(copy / "control.csv")
+    with open(copy / "control.csv", "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(r for r in rows if r["point"] != point)
+    return copy / "project.toml", point
+
+
+@pytest.fixture()
+def dock(plugin, iface, qtbot):
+    if not hasattr(iface, "removeDockWidget"):
+        iface.removeDockWidget = lambda *args: None
+    plugin.show_comparator()
+    d = plugin.comparator
+    d.setFloating(True)
+    d.resize(1400, 820)
+    d.show()
+    qtbot.waitExposed(d)
+    SHOTS.mkdir(exist_ok=True)
+    return d
+
+
+def wait_task(qtbot, dock):
+    qtbot.waitUntil(lambda: dock.task is None, timeout=TASK_MS)
+
+
+def test_open_zoom_magnifier(dock, project, qtbot):
+    path, _point = project
+    assert dock.open_project(str(path))
+    assert [v.photo for v in dock.views] == ["1001", "1002"]
+    v0, v1 = dock.views
+    assert (v0.source.width, v0.source.height) == (v1.source.width, v1.source.height) == (800, 800)
+    qtbot.wait(100)
+    v0.set_zoom(3.0)  # linked: the other view follows
+    assert v0.zoom() == pytest.approx(3.0) and v1.zoom() == pytest.approx(3.0)
+    # at 3 screen px per scan px the tiles come from full resolution; fitted, from an overview
+    v0.viewport().repaint()
+    assert v0.source.level_for(1 / v0.zoom()) == 0 and v0.tiles_drawn > 0
+    dock.fit_all()
+    assert v0.source.level_for(1 / v0.zoom()) > 0
+    dock.n_views.setValue(3)
+    assert [v.photo for v in dock.views] == ["1001", "1002", "1003"]
+    # the magnifier shows the full-resolution pixels around the cursor
+    truth = read(path.parent / "truth_fiducials_px.csv")[0]
+    dock._hovered(truth["photo"], float(truth["x"]), float(truth["y"]))
+    assert dock.magnifier.image.width() == 33
+    dock.grab().save(str(SHOTS / "comparator_open.png"))
+
+
+def test_a_persons_session(dock, project, qtbot):
+    path, point = project
+    folder = path.parent
+    assert dock.open_project(str(path))
+
+    # fiducials: detect (a task), the crops in the gallery, accept → the table
+    dock.mark_size.setText(str(MARK_MM))
+    dock.detect_button.click()
+    assert dock.task is not None and dock.cancel_button.isEnabled()
+    wait_task(qtbot, dock)
+    assert dock.fiducial_result is not None, dock.status.text()
+    assert dock.gallery.count() == 24
+    truth = {(r["photo"], r["mark"]): (float(r["x"]), float(r["y"])) for r in read(folder / "truth_fiducials_px.csv")}
+    dock.grab().save(str(SHOTS / "comparator_fiducials.png"))
+    (folder / "fiducials.csv").unlink()
+    assert dock.accept_fiducials()
+    written = read(folder / "fiducials.csv")
+    assert len(written) == 24
+    errs = [np.hypot(float(r["x"]) - truth[(r["photo"], r["mark"])][0], float(r["y"]) - truth[(r["photo"], r["mark"])][1])
+            for r in written]
+    assert max(errs) < 0.3
+
+    # tie points: matched (a task), added to the image-point table with source = auto
+    dock.match_button.click()
+    wait_task(qtbot, dock)
+    rows = read(folder / "image_points.csv")
+    auto = [r for r in rows if r.get("source") == "auto"]
+    assert len({r["point"] for r in auto}) >= 6, dock.status.text()
+    assert not any(r["point"] == point for r in rows)
+
+    # the control point: clicked on 1001 at its true position, predicted and refined on 1002
+    tpx = {(r["photo"], r["point"]): np.array([float(r["x"]), float(r["y"])])
+           for r in read(folder / "truth_image_points_px.csv")}
+    dock.point_edit.setText(point)
+    dock.measure_button.setChecked(True)
+    click = tpx[("1001", point)]
+    dock.views[0].clicked.emit("1001", float(click[0]), float(click[1]))
+    obs = dock.observations[point]
+    assert set(obs) >= {"1001", "1002"}, dock.status.text()
+    assert np.hypot(*(np.array(obs["1002"]) - tpx[("1002", point)])) < 0.5
+    dock.go_to_point(point, zoom=4.0)
+    qtbot.wait(50)
+    dock.grab().save(str(SHOTS / "comparator_control.png"))
+    # undo removes the whole measurement (click and match), redo brings it back
+    dock.undo_stack.undo()
+    assert not dock.observations[point]
+    dock.undo_stack.redo()
+    assert np.hypot(*(np.array(dock.observations[point]["1002"]) - tpx[("1002", point)])) < 0.5
+
+    # ground coordinates from a point layer, the height from the DEM, then typed at full precision
+    ctrl = next(r for r in read(folder / "truth_points.csv") if r["point"] == point)
+    e, n, h = float(ctrl["E"]), float(ctrl["N"]), float(ctrl["H"])
+    layer = QgsVectorLayer("Point?crs=EPSG:32616&field=name:string(20)", "control points", "memory")
+    f = QgsFeature(layer.fields())
+    f.setAttribute("name", point)
+    f.setGeometry(QgsGeometry.fromPointXY(QgsPointXY(e, n)))
+    layer.dataProvider().addFeatures([f])
+    dem = QgsRasterLayer(str(folder / "dem.tif"), "dem")
+    assert dem.isValid()
+    QgsProject.instance().addMapLayers([layer, dem])
+    dock.layer_combo.setLayer(layer)
+    dock.field_combo.setField("name")
+    assert dock.ground_from_layer(), dock.status.text()
+    assert float(dock.e_edit.text()) == e and float(dock.n_edit.text()) == n
+    dock.dem_combo.setLayer(dem)
+    assert dock.height_from_dem(), dock.status.text()
+    assert abs(float(dock.h_edit.text()) - h) < 1.0  # QGIS samples the DEM cell, the renderer bilinearly
+    dock.h_edit.setText(repr(h))
+    assert dock.save_point(), dock.status.text()
+    rows = read(folder / "image_points.csv")
+    mine = {r["photo"]: r for r in rows if r["point"] == point}
+    assert set(mine) >= {"1001", "1002"} and all(r["source"] == "manual" for r in mine.values())
+    assert len([r for r in rows if r.get("source") == "auto"]) == len(auto)  # the ties kept
+    crow = next(r for r in read(folder / "control.csv") if r["point"] == point)
+    assert (float(crow["E"]), float(crow["N"]), float(crow["H"]), crow["type"]) == (e, n, h, "XYZ")
