@@ -162,6 +162,11 @@ def measure_api():
     return module("measure")
 
 
+def image_point_rows(path):
+    """The image-point table's rows as written (measure.scans.existing_image_points)."""
+    return module("measure.scans").existing_image_points(path)
+
+
 def write_fiducial_table(result, path):
     """Write a ``FiducialResult`` as the fiducial table, atomically (measure.fiducials)."""
     return module("measure.fiducials").write_fiducial_table(result, path)
@@ -182,5 +187,6 @@ __all__ = [
     "apply_edits", "colours", "control_types", "dumps_toml", "natural_key", "observation_use", "residual_vectors",
     "import_project", "load_document", "missing_dependency", "module", "photos_in_image_points", "read_fiducials_mm",
     "read_project", "relative_path", "replace_control", "run", "solve", "with_absolute_paths", "write_outputs",
-    "write_project_toml", "open_scan", "read_scan_project", "measure_api", "record_point", "write_fiducial_table", "record_request"
+    "write_project_toml", "open_scan", "read_scan_project", "measure_api", "record_point",
+    "write_fiducial_table", "image_point_rows", "record_request"
 ]

@@ -89,11 +89,12 @@ def test_open_zoom_magnifier(dock, project, qtbot):
     qtbot.wait(100)
     v0.set_zoom(3.0)  # linked: the other view follows
     assert v0.zoom() == pytest.approx(3.0) and v1.zoom() == pytest.approx(3.0)
-    # at 3 screen px per scan px the tiles come from full resolution; fitted, from an overview
+    # at 3 screen px per scan px the tiles come from full resolution; zoomed out, from an overview
     v0.viewport().repaint()
     assert v0.source.level_for(1 / v0.zoom()) == 0 and v0.tiles_drawn > 0
+    v0.set_zoom(0.01)  # clamped to half the fitting zoom
+    assert v0.zoom() < 0.5 and v0.source.level_for(1 / v0.zoom()) > 0
     dock.fit_all()
-    assert v0.source.level_for(1 / v0.zoom()) > 0
     dock.n_views.setValue(3)
     assert [v.photo for v in dock.views] == ["1001", "1002", "1003"]
     # the magnifier shows the full-resolution pixels around the cursor
@@ -178,3 +179,21 @@ def test_a_persons_session(dock, project, qtbot):
     assert len([r for r in rows if r.get("source") == "auto"]) == len(auto)  # the ties kept
     crow = next(r for r in read(folder / "control.csv") if r["point"] == point)
     assert (float(crow["E"]), float(crow["N"]), float(crow["H"]), crow["type"]) == (e, n, h, "XYZ")
+
+    # solve (the core's run, as a task); every observation drawn with its residual vector
+    dock.solve_button.click()
+    wait_task(qtbot, dock)
+    assert dock.solution is not None, dock.status.text()
+    res = dock.solution.image_residuals
+    assert dock.points_table.rowCount() == len(res) > 0
+    mine = [r for r in res if str(r["point"]) == point]
+    assert {str(r["photo"]) for r in mine} >= {"1001", "1002"}
+    for photo in ("1001", "1002"):
+        drawn = [m for m in dock.residual_markers[photo] if m.label == point]
+        assert len(drawn) == 1 and drawn[0].vector is not None
+        assert np.hypot(*drawn[0].vector) < 0.5  # the click and the match were at the truth
+    n_vectors = sum(1 for ms in dock.residual_markers.values() for m in ms if m.vector is not None)
+    assert n_vectors == len(res)
+    dock.fit_all()
+    qtbot.wait(50)
+    dock.grab().save(str(SHOTS / "comparator_residuals.png"))

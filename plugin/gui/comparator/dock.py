@@ -11,8 +11,14 @@ from __future__ import annotations
 
 import math
 
-from qgis.core import QgsApplication, QgsCoordinateReferenceSystem, QgsCoordinateTransform, QgsMapLayerProxyModel, \
-    QgsPointXY, QgsProject
+from qgis.core import (
+    QgsApplication,
+    QgsCoordinateReferenceSystem,
+    QgsCoordinateTransform,
+    QgsMapLayerProxyModel,
+    QgsPointXY,
+    QgsProject,
+)
 from qgis.gui import QgsDockWidget, QgsFieldComboBox, QgsMapLayerComboBox
 from qgis.PyQt.QtCore import QCoreApplication, QSize, Qt
 from qgis.PyQt.QtGui import QIcon, QKeySequence, QPixmap
@@ -32,6 +38,8 @@ from qgis.PyQt.QtWidgets import (
     QShortcut,
     QSpinBox,
     QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
     QTabWidget,
     QToolBar,
     QUndoCommand,
@@ -40,8 +48,17 @@ from qgis.PyQt.QtWidgets import (
     QWidget,
 )
 
-from ...core import AerotriError, load_document, measure_api, read_scan_project, record_point, record_request, \
-    write_fiducial_table
+from ...core import (
+    AerotriError,
+    image_point_rows,
+    load_document,
+    measure_api,
+    read_scan_project,
+    record_point,
+    record_request,
+    run,
+    write_fiducial_table,
+)
 from .magnifier import Magnifier
 from .tasks import MeasureTask
 from .tiles import TileSource
@@ -95,6 +112,9 @@ class ComparatorDock(QgsDockWidget):
         self.task: MeasureTask | None = None
         self.undo_stack = QUndoStack(self)
         self._syncing = False
+        self.tie_markers: dict[str, list[Marker]] = {}
+        self.residual_markers: dict[str, list[Marker]] = {}
+        self.solution = None
         self._build()
 
     # --- layout ------------------------------------------------------------------------
@@ -144,6 +164,7 @@ class ComparatorDock(QgsDockWidget):
         self.tabs.addTab(self._fiducials_tab(), tr("Fiducials"))
         self.tabs.addTab(self._ties_tab(), tr("Tie points"))
         self.tabs.addTab(self._control_tab(), tr("Control"))
+        self.tabs.addTab(self._solution_tab(), tr("Solution"))
         side_layout.addWidget(self.tabs)
         self.progress = QProgressBar()
         self.progress.setRange(0, 100)
@@ -157,9 +178,11 @@ class ComparatorDock(QgsDockWidget):
         self.status = QLabel()
         self.status.setWordWrap(True)
         side_layout.addWidget(self.status)
+        side.setMaximumWidth(430)
         split.addWidget(side)
-        split.setStretchFactor(0, 3)
-        split.setStretchFactor(1, 1)
+        split.setStretchFactor(0, 1)
+        split.setStretchFactor(1, 0)
+        split.setSizes([1000, 400])
         outer.addWidget(split)
         QShortcut(QKeySequence("G"), body, self.go_to_point, context=Qt.WidgetWithChildrenShortcut)
         self.setWidget(body)
@@ -181,7 +204,8 @@ class ComparatorDock(QgsDockWidget):
         lay.addWidget(self.detect_button)
         self.gallery = QListWidget()
         self.gallery.setViewMode(QListWidget.IconMode)
-        self.gallery.setIconSize(QSize(72, 72))
+        self.gallery.setIconSize(QSize(56, 56))
+        self.gallery.setGridSize(QSize(70, 78))
         self.gallery.setResizeMode(QListWidget.Adjust)
         self.gallery.itemDoubleClicked.connect(self._gallery_go_to)
         lay.addWidget(self.gallery)
@@ -246,8 +270,23 @@ class ComparatorDock(QgsDockWidget):
         lay.addRow(self.save_button)
         return w
 
+    def _solution_tab(self) -> QWidget:
+        w = QWidget()
+        lay = QVBoxLayout(w)
+        self.solve_button = QPushButton(tr("Solve the project"))
+        self.solve_button.clicked.connect(self.solve_project)
+        lay.addWidget(self.solve_button)
+        self.points_table = QTableWidget(0, 7)
+        self.points_table.setHorizontalHeaderLabels([tr("photo"), tr("point"), tr("vx (px)"), tr("vy (px)"),
+                                                     tr("w x"), tr("w y"), tr("flagged")])
+        self.points_table.setSortingEnabled(True)
+        self.points_table.cellDoubleClicked.connect(
+            lambda row, _c: self.go_to_point(self.points_table.item(row, 1).text()))
+        lay.addWidget(self.points_table)
+        return w
+
     def _enable(self, on: bool) -> None:
-        for b in (self.detect_button, self.accept_button, self.reclick_button, self.match_button, self.save_button,
+        for b in (self.solve_button, self.detect_button, self.accept_button, self.reclick_button, self.match_button, self.save_button,
                   self.measure_button):
             b.setEnabled(on)
         self.accept_button.setEnabled(on and self.fiducial_result is not None)
@@ -375,6 +414,7 @@ class ComparatorDock(QgsDockWidget):
             for point, obs in self.observations.items():
                 if v.photo in obs:
                     marks.append(Marker(*obs[v.photo], "measured", point))
+            marks += self.tie_markers.get(v.photo, []) + self.residual_markers.get(v.photo, [])
             v.markers = marks
             v.viewport().update()
 
@@ -601,12 +641,58 @@ class ComparatorDock(QgsDockWidget):
         for tp in result.points:
             self.predictions.pop(tp.point, None)
         self.tie_result = result
-        for v in self.views:
-            extra = [Marker(float(xy[0]), float(xy[1]), "refined", tp.point)
-                     for tp in result.points for ph, xy in tp.xy_px.items() if ph == v.photo]
-            v.markers = [m for m in v.markers if m.kind != "refined"] + extra
-            v.viewport().update()
+        self.tie_markers = {}
+        for tp in result.points:
+            for ph, xy in tp.xy_px.items():
+                self.tie_markers.setdefault(ph, []).append(Marker(float(xy[0]), float(xy[1]), "refined", tp.point))
+        self.refresh_markers()
         self._say(tr("{n} tie points written to {table}.").format(n=len(result.points), table=result.table_path))
+
+    # --- after a solve ----------------------------------------------------------------------
+    def solve_project(self) -> None:
+        """The core's run of the project (as the plugin's dialog runs it); then the residuals."""
+        task = MeasureTask(tr("solve"), lambda req: run(**req), lambda progress, cancel: {
+            "project_path": self.project_path, "progress": progress, "cancel": cancel})
+        task.on_result = self.show_solution
+        self._start(task)
+
+    def show_solution(self, solution) -> None:
+        """Each view: the measured position, the reprojected one (measured − residual, the
+        residual being measured − predicted in scan px) and the residual vector of every
+        observation, flagged ones in red; the table: residuals and w-tests."""
+        self.solution = solution
+        measured = {(r["photo"], r["point"]): (float(r["x"]), float(r["y"]))
+                    for r in image_point_rows(self.scans.image_points_path).rows}
+        rows = solution.image_residuals
+        self.residual_markers = {}
+        self.points_table.setSortingEnabled(False)
+        self.points_table.setRowCount(len(rows))
+        biggest = max((math.hypot(float(r["vx_meas"]), float(r["vy_meas"])) for r in rows), default=0.0)
+        for i, r in enumerate(rows):
+            key = (str(r["photo"]), str(r["point"]))
+            vx, vy = float(r["vx_meas"]), float(r["vy_meas"])
+            flagged = str(r.get("blunder", "")).lower() in ("true", "1", "yes")
+            if key in measured:
+                x, y = measured[key]
+                kind = "flagged" if flagged else "measured"
+                self.residual_markers.setdefault(key[0], []).extend([
+                    Marker(x, y, kind, key[1], (-vx, -vy)), Marker(x - vx, y - vy, "reprojected")])
+            values = [key[0], key[1], f"{vx:.3f}", f"{vy:.3f}", f"{float(r['w_x']):.2f}", f"{float(r['w_y']):.2f}",
+                      tr("yes") if flagged else ""]
+            for c, text in enumerate(values):
+                item = QTableWidgetItem(text)
+                if flagged:
+                    item.setForeground(Qt.red)
+                self.points_table.setItem(i, c, item)
+        self.points_table.setSortingEnabled(True)
+        # vectors drawn so that the largest is ~40 screen px at zoom 1
+        for v in self.views:
+            v.vector_scale = 40.0 / biggest if biggest > 0 else 1.0
+        self.refresh_markers()
+        n_flagged = sum(1 for r in rows if str(r.get("blunder", "")).lower() in ("true", "1", "yes"))
+        self._say(tr("Solved: {n} observations, {f} flagged; residual vectors ×{k:.0f}.").format(
+            n=len(rows), f=n_flagged, k=self.views[0].vector_scale if self.views else 1))
+        self.tabs.setCurrentIndex(3)
 
     def closeEvent(self, event):  # noqa: N802 - Qt API name
         self.cancel_task()
