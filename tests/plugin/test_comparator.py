@@ -23,6 +23,11 @@ MARK_MM = 4.8  # the renderer's mark at 300 µm: 16 px
 TASK_MS = 300_000
 
 
+def mark_errors(rows, truth) -> list[float]:
+    return [float(np.hypot(float(r["x"]) - truth[(r["photo"], r["mark"])][0],
+                           float(r["y"]) - truth[(r["photo"], r["mark"])][1])) for r in rows]
+
+
 def read(path) -> list[dict]:
     with open(path, newline="", encoding="utf-8") as f:
         return list(csv.DictReader(f))
@@ -122,9 +127,28 @@ def test_a_persons_session(dock, project, qtbot):
     assert dock.accept_fiducials()
     written = read(folder / "fiducials.csv")
     assert len(written) == 24
-    errs = [np.hypot(float(r["x"]) - truth[(r["photo"], r["mark"])][0], float(r["y"]) - truth[(r["photo"], r["mark"])][1])
-            for r in written]
-    assert max(errs) < 0.3
+    assert max(mark_errors(written, truth)) < 0.3
+
+    # a re-click: the person clicks a mark (1 px off its centre); its template finds the marks again
+    dock.gallery.setCurrentRow(0)
+    photo, mark = dock.gallery.currentItem().text().split("/")
+    dock.reclick_button.click()
+    assert dock.reclick_mark == (photo, mark)
+    tx, ty = truth[(photo, mark)]
+    dock.views[0].clicked.emit(photo, tx + 0.7, ty - 0.6)
+    wait_task(qtbot, dock)
+    assert dock.gallery.count() == 24, dock.status.text()
+    again = [{"photo": pf.photo, "mark": m.mark, "x": m.x_px, "y": m.y_px}
+             for pf in dock.fiducial_result.photos for m in pf.marks]
+    assert max(mark_errors(again, truth)) < 0.3
+
+    # Cancel: the tie matching stopped at once, the image-point table untouched
+    before = (folder / "image_points.csv").read_bytes()
+    dock.match_button.click()
+    dock.cancel_button.click()
+    wait_task(qtbot, dock)
+    assert "cancelled" in dock.status.text()
+    assert (folder / "image_points.csv").read_bytes() == before
 
     # tie points: matched (a task), added to the image-point table with source = auto
     dock.match_button.click()
@@ -195,5 +219,11 @@ def test_a_persons_session(dock, project, qtbot):
     n_vectors = sum(1 for ms in dock.residual_markers.values() for m in ms if m.vector is not None)
     assert n_vectors == len(res)
     dock.fit_all()
+    dock._hovered("1002", *map(float, tpx[("1002", point)]))  # the magnifier on the control point
     qtbot.wait(50)
     dock.grab().save(str(SHOTS / "comparator_residuals.png"))
+    v = dock.view_of("1002")
+    v.set_zoom(6.0, emit=False)
+    v.centre_on(*map(float, tpx[("1002", point)]))
+    qtbot.wait(50)
+    v.grab().save(str(SHOTS / "comparator_residuals_zoom.png"))

@@ -65,7 +65,7 @@ from .tiles import TileSource
 from .view import Marker, ScanView
 
 CROP_PX = 48  # a gallery crop, scan px
-TEMPLATE_PX = 31  # a template from a clicked mark
+TEMPLATE_PX = 31  # a template from a clicked mark before any detection (else 1.3 × the mark)
 
 
 def tr(text: str) -> str:
@@ -286,8 +286,8 @@ class ComparatorDock(QgsDockWidget):
         return w
 
     def _enable(self, on: bool) -> None:
-        for b in (self.solve_button, self.detect_button, self.accept_button, self.reclick_button, self.match_button, self.save_button,
-                  self.measure_button):
+        for b in (self.solve_button, self.detect_button, self.accept_button, self.reclick_button, self.match_button,
+                  self.save_button, self.measure_button):
             b.setEnabled(on)
         self.accept_button.setEnabled(on and self.fiducial_result is not None)
         self.reclick_button.setEnabled(on and self.fiducial_result is not None)
@@ -623,8 +623,17 @@ class ComparatorDock(QgsDockWidget):
 
     def reclick_at(self, photo: str, x: float, y: float) -> None:
         self.reclick_mark = None
+        size_px, orientation = TEMPLATE_PX, "0"
+        found = next((pf for pf in self.fiducial_result.photos if pf.photo == photo), None) \
+            if self.fiducial_result is not None else None
+        if found is not None:  # the mark and a little of its uniform ground, in the scan's orientation
+            try:
+                mark_px = float(self.mark_size.text()) * 1000.0 / found.resolution_um
+            except ValueError:
+                mark_px = TEMPLATE_PX / 1.3
+            size_px, orientation = max(int(math.ceil(1.3 * mark_px)) | 1, 9), found.orientation
         try:
-            template = measure_api().template_from_scan(self.sources[photo].reader, x, y, TEMPLATE_PX)
+            template = measure_api().template_from_scan(self.sources[photo].reader, x, y, size_px, orientation)
         except AerotriError as exc:
             self._say(str(exc))
             return
@@ -661,6 +670,7 @@ class ComparatorDock(QgsDockWidget):
         residual being measured − predicted in scan px) and the residual vector of every
         observation, flagged ones in red; the table: residuals and w-tests."""
         self.solution = solution
+        self.tie_markers = {}  # every observation is drawn with its residual now
         measured = {(r["photo"], r["point"]): (float(r["x"]), float(r["y"]))
                     for r in image_point_rows(self.scans.image_points_path).rows}
         rows = solution.image_residuals
