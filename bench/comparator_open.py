@@ -87,7 +87,8 @@ for v in dock.views:
         v.grab()
 t_pan = time.perf_counter() - t1
 print(json.dumps({{"ok": ok, "open_and_first_paint_s": round(t_open, 3), "tiles_first_paint": tiles,
-                  "rss_before_mb": round(before, 1), "peak_rss_before_open_mb": round(peak_before, 1), "rss_after_open_mb": round(after, 1),
+                  "rss_before_mb": round(before, 1),
+                  "peak_rss_before_open_mb": round(peak_before, 1), "rss_after_open_mb": round(after, 1),
                   "peak_rss_open_mb": round(peak_open, 1), "pan_40_paints_full_res_s": round(t_pan, 2),
                   "rss_after_pan_mb": round(rss_mb(), 1),
                   "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)}}))
@@ -101,9 +102,8 @@ def make_scan(path: Path, size: int) -> None:
 
     gdal.UseExceptions()
     tmp = path.with_suffix(".part.tif")
-    ds = gdal.GetDriverByName("GTiff").Create(str(tmp), size, size, 1, gdal.GDT_Byte,
-                                              ["TILED=YES", "BLOCKXSIZE=256", "BLOCKYSIZE=256", "COMPRESS=DEFLATE",
-                                               "BIGTIFF=IF_SAFER"])
+    options = ["TILED=YES", "BLOCKXSIZE=256", "BLOCKYSIZE=256", "COMPRESS=DEFLATE", "BIGTIFF=IF_SAFER"]
+    ds = gdal.GetDriverByName("GTiff").Create(str(tmp), size, size, 1, gdal.GDT_Byte, options)
     band = ds.GetRasterBand(1)
     block = 2048
     rng = np.random.default_rng(1)
@@ -145,9 +145,8 @@ def main(argv=None) -> int:
         print("build/aerotri is missing or old: run `make package` first", file=sys.stderr)
         return 2
     env = dict(os.environ, PROJ_DATA=os.environ.get("PROJ_DATA", "/usr/share/proj"))
-    proc = subprocess.run([sys.executable, "-c", CHILD.format(build=str(build), views=args.views,
-                                                              project=str(project))],
-                          capture_output=True, text=True, env=env, timeout=600)
+    code = CHILD.format(build=str(build), views=args.views, project=str(project))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
     if proc.returncode != 0:
         print(proc.stderr, file=sys.stderr)
         return 1

@@ -227,3 +227,29 @@ def test_a_persons_session(dock, project, qtbot):
     v.centre_on(*map(float, tpx[("1002", point)]))
     qtbot.wait(50)
     v.grab().save(str(SHOTS / "comparator_residuals_zoom.png"))
+
+
+def test_flagged_observations_drawn_red(dock, project):
+    """A solution whose one observation the bundle flagged: that one is drawn as "flagged" (red)
+    with its vector from the measured position to the reprojected one, the others not."""
+    from types import SimpleNamespace
+
+    path, _point = project
+    assert dock.open_project(str(path))
+    rows = [r for r in read(path.parent / "image_points.csv") if r["photo"] == "1001"][:3]
+
+    def res(r, vx, blunder):
+        return {"photo": r["photo"], "point": r["point"], "vx_meas": vx, "vy_meas": -vx / 2, "w_x": vx * 10,
+                "w_y": 0.5, "blunder": blunder}
+
+    solution = SimpleNamespace(image_residuals=[res(rows[0], 0.1, False), res(rows[1], 4.0, True),
+                                                res(rows[2], -0.2, False)])
+    dock.show_solution(solution)
+    drawn = {m.label: m for m in dock.residual_markers["1001"] if m.vector is not None}
+    assert [drawn[r["point"]].kind for r in rows] == ["measured", "flagged", "measured"]
+    m = drawn[rows[1]["point"]]
+    reproj = next(x for x in dock.residual_markers["1001"] if x.kind == "reprojected" and
+                  (x.x, x.y) == (float(rows[1]["x"]) - 4.0, float(rows[1]["y"]) + 2.0))
+    assert (m.x + m.vector[0], m.y + m.vector[1]) == pytest.approx((reproj.x, reproj.y))
+    flagged_rows = [i for i in range(dock.points_table.rowCount()) if dock.points_table.item(i, 6).text()]
+    assert [dock.points_table.item(i, 1).text() for i in flagged_rows] == [rows[1]["point"]]
