@@ -116,6 +116,7 @@ class AerotriPlugin:
             self.comparator.cancel_task()
             self.iface.removeDockWidget(self.comparator)
             self.comparator.close_sources()
+            self.comparator._drop_solution_dir()
             self.comparator.deleteLater()
             self.comparator = None
         if self.comparator_action is not None and self.iface is not None:

@@ -218,6 +218,15 @@ def test_a_persons_session(dock, project, qtbot):
         assert np.hypot(*drawn[0].vector) < 0.5  # the click and the match were at the truth
     n_vectors = sum(1 for ms in dock.residual_markers.values() for m in ms if m.vector is not None)
     assert n_vectors == len(res)
+    # after the solve a click is predicted from the orientation (ray cut with the DEM)
+    assert dock.solution_dir is not None
+    dock.undo_stack.undo()
+    assert not dock.observations[point]
+    dock.views[0].clicked.emit("1001", float(click[0]), float(click[1]))
+    assert "orientation" in dock.status.text(), dock.status.text()
+    assert np.hypot(*(np.array(dock.observations[point]["1002"]) - tpx[("1002", point)])) < 0.5
+    predicted = np.array(dock.predictions[point]["1002"])
+    assert np.hypot(*(predicted - tpx[("1002", point)])) < 3.0  # the orientation's prediction itself
     dock.fit_all()
     dock._hovered("1002", *map(float, tpx[("1002", point)]))  # the magnifier on the control point
     qtbot.wait(50)

@@ -10,6 +10,7 @@ fiducials, ties and the writing of the tables are core calls through ``plugin/co
 from __future__ import annotations
 
 import math
+import tempfile
 
 from qgis.core import (
     QgsApplication,
@@ -58,6 +59,7 @@ from ...core import (
     record_request,
     run,
     write_fiducial_table,
+    write_outputs,
 )
 from .magnifier import Magnifier
 from .tasks import MeasureTask
@@ -115,6 +117,7 @@ class ComparatorDock(QgsDockWidget):
         self.tie_markers: dict[str, list[Marker]] = {}
         self.residual_markers: dict[str, list[Marker]] = {}
         self.solution = None
+        self.solution_dir: tempfile.TemporaryDirectory | None = None  # the solve's files, for predict_point
         self._build()
 
     # --- layout ------------------------------------------------------------------------
@@ -310,6 +313,7 @@ class ComparatorDock(QgsDockWidget):
             self._say(str(exc))
             return False
         self.close_sources()
+        self._drop_solution_dir()
         self.project_path, self.scans, self.sources, self.photos = str(path), scans, sources, list(scans.photos)
         self.observations.clear()
         self.predictions.clear()
@@ -418,6 +422,11 @@ class ComparatorDock(QgsDockWidget):
             v.markers = marks
             v.viewport().update()
 
+    def _drop_solution_dir(self) -> None:
+        if self.solution_dir is not None:
+            self.solution_dir.cleanup()
+            self.solution_dir = None
+
     def close_sources(self) -> None:
         for s in self.sources.values():
             s.close()
@@ -445,7 +454,9 @@ class ComparatorDock(QgsDockWidget):
             targets = [p for p in self.photos if p != photo]
             try:
                 result = measure_api().predict_point(measure_api().PredictRequest(
-                    self.project_path, photo, (x, y), targets=targets))
+                    self.project_path, photo, (x, y), targets=targets,
+                    solution_dir=self.solution_dir.name if self.solution_dir is not None else None,
+                    dem=self._dem_file()))
             except AerotriError as exc:
                 result = None
                 lines.append(str(exc))
@@ -493,6 +504,13 @@ class ComparatorDock(QgsDockWidget):
         if geom.constGet().is3D() and not math.isnan(p.z()):
             self.h_edit.setText(repr(p.z()))
         return True
+
+    def _dem_file(self) -> str | None:
+        """The DEM layer's file when it is a plain GDAL file (for the orientation's prediction)."""
+        layer = self.dem_combo.currentLayer()
+        if layer is None or layer.providerType() != "gdal":
+            return None
+        return layer.source().split("|")[0]
 
     def height_from_dem(self) -> bool:
         layer = self.dem_combo.currentLayer()
@@ -670,6 +688,13 @@ class ComparatorDock(QgsDockWidget):
         residual being measured − predicted in scan px) and the residual vector of every
         observation, flagged ones in red; the table: residuals and w-tests."""
         self.solution = solution
+        self._drop_solution_dir()
+        folder = tempfile.TemporaryDirectory(prefix="aerotri-comparator-")
+        try:  # the solved orientation for predict_point (a private folder, removed with the dock)
+            write_outputs(solution, folder.name)
+            self.solution_dir = folder
+        except (AerotriError, OSError, AttributeError):
+            folder.cleanup()  # predictions stay from the tie points
         self.tie_markers = {}  # every observation is drawn with its residual now
         measured = {(r["photo"], r["point"]): (float(r["x"]), float(r["y"]))
                     for r in image_point_rows(self.scans.image_points_path).rows}
