@@ -91,6 +91,8 @@ def record_point(request: RecordRequest) -> RecordResult:
     control_path = None
     if req.ground_enh is not None:
         control_path = scans.control_path
+        if control_path is None:
+            raise InputError(f"{scans.path}: [control] file is not given; a control point needs the control table")
         if control_path.is_file():
             t = read_table(control_path, ["point", "E", "N", "H"], "control")
             ccols, crows = list(t.columns), [r for r in t.rows if r["point"] != point]
