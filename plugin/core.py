@@ -148,7 +148,7 @@ def import_project(request):
 # --- the comparator dock (issue 19: aerotri_core.measure, aerotri_core.raster) -------------
 def open_scan(path, what: str = "scan"):
     """A scan opened read-only (``raster.RasterReader``: windows of any overview level)."""
-    return module("raster").open_raster(path, what)
+    return module("raster").open_scan(path, what)
 
 
 def read_scan_project(path):

@@ -47,7 +47,7 @@ from scipy import ndimage
 from ..errors import Cancelled, InputError
 from ..imaging.refine import InteriorOrientation, fit_interior
 from ..project import Camera, CameraKind
-from ..raster import RasterReader, open_raster
+from ..raster import RasterReader, open_raster, open_scan
 from ..results.output import write_text_files
 from .correlate import Window, lsm, ncc_search, peaks
 from .matching_backend import Backend, get_backend
@@ -387,7 +387,7 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
             req.progress(k / max(len(order), 1), f"fiducials: photo {photo}")
         cam = project.camera_of(photo)
         path = project.image_path(photo)
-        with open_raster(path, f"scan of photo {photo}") as reader:
+        with open_scan(path, f"scan of photo {photo}") as reader:
             res_mm = (req.scan_resolution_um / 1000.0) if req.scan_resolution_um else \
                 _estimate_resolution_mm(cam, reader)
             scan = _Scan(reader, backend, req, cam, base, style, res_mm)

@@ -33,7 +33,7 @@ from ..geometry.collinearity import collinearity
 from ..geometry.frames import LocalFrame, project_origin
 from ..imaging.forward import ImageModel, image_model
 from ..project import CameraKind
-from ..raster import open_raster, sample
+from ..raster import open_raster, open_scan, sample
 from .correlate import Window, lsm, ncc_search, warp_patch
 from .matching_backend import get_backend
 from .scans import existing_image_points, read_scan_project
@@ -244,7 +244,7 @@ def predict_point(request: PredictRequest) -> PredictResult:
     try:
         if oriented is not None:
             ground = oriented.ground(req.photo, xy)
-        src_reader = open_raster(scans.image_path(req.photo), f"scan of photo {req.photo}") if req.refine else None
+        src_reader = open_scan(scans.image_path(req.photo), f"scan of photo {req.photo}") if req.refine else None
         for t in targets:
             if oriented is not None:
                 p = oriented.project_to(t, ground)

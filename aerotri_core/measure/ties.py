@@ -48,7 +48,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import Cancelled, InputError
 from ..project import CameraKind
-from ..raster import RasterReader, open_raster
+from ..raster import RasterReader, open_scan
 from ..results.output import write_text_files
 from .correlate import Window, lsm, ncc_search, warp_patch
 from .matching_backend import Backend, get_backend
@@ -126,7 +126,7 @@ class _Photos:
         if photo in self._readers:
             self._readers.move_to_end(photo)
             return self._readers[photo]
-        r = open_raster(self.project.image_path(photo), f"scan of photo {photo}")
+        r = open_scan(self.project.image_path(photo), f"scan of photo {photo}")
         self._readers[photo] = r
         if len(self._readers) > self.keep:
             _, old = self._readers.popitem(last=False)

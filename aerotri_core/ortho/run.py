@@ -35,7 +35,7 @@ from ..geometry.frames import LocalFrame, project_origin
 from ..imaging.forward import image_model
 from ..imaging.refine import refine
 from ..project import CameraKind, read_project
-from ..raster import GeoTiffWriter, GridSpec, open_raster, polygonize_labels
+from ..raster import GeoTiffWriter, GridSpec, open_scan, polygonize_labels
 from ..raster.gdal_raster import TILE_PX
 from ..results.output import staged
 from .backward import OrientedPhoto, PhotoProjector
@@ -248,7 +248,7 @@ def orthorectify(request: OrthoRequest, progress: Callable[[float, str], None] |
     scans = {}
     try:
         for p in photos:
-            scans[p] = open_raster(project.image_path(p), f"scan of photo {p}")
+            scans[p] = open_scan(project.image_path(p), f"scan of photo {p}")
         return _orthorectify(run, project, photos, oriented, frame, surface, scans, ios)
     finally:
         for s in scans.values():

@@ -1,7 +1,8 @@
 """Raster access in one place: GDAL (``osgeo.gdal``) windows and overviews, never a whole image.
 
 ``open_raster(path)`` opens a scan, a DEM or an orthophoto read-only (no ``.aux.xml`` is
-written beside it); ``RasterReader.read`` reads one window of one overview level;
+written beside it); ``open_scan(path)`` also builds external overviews (``.ovr``) once for a
+big scan that has none; ``RasterReader.read`` reads one window of one overview level;
 ``sample`` resamples (bilinear or cubic) at arbitrary pixel positions from the window that
 covers them. ``GeoTiffWriter`` writes tiled, compressed GeoTIFF (``BIGTIFF=IF_SAFER``)
 block by block and builds its overviews. Pixel convention (docs/CONVENTIONS.md): x = column,
@@ -17,8 +18,10 @@ from .gdal_raster import (
     RasterReader,
     have_gdal,
     open_raster,
+    open_scan,
     polygonize_labels,
     sample,
 )
 
-__all__ = ["GeoTiffWriter", "GridSpec", "RasterReader", "have_gdal", "open_raster", "polygonize_labels", "sample"]
+__all__ = ["GeoTiffWriter", "GridSpec", "RasterReader", "have_gdal", "open_raster", "open_scan", "polygonize_labels",
+           "sample"]

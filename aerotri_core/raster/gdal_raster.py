@@ -397,6 +397,42 @@ def open_raster(path, what: str = "raster") -> RasterReader:
     return RasterReader(path, what)
 
 
+OVERVIEW_MIN_PX = 2048  # scans larger than this on their longer side get overviews when they have none
+
+
+def open_scan(path, what: str = "scan") -> RasterReader:
+    """Open a scan read-only; a scan without overviews that is larger than OVERVIEW_MIN_PX gets
+    external overviews built once (``<scan>.ovr`` beside it, averaged, DEFLATE; the scan itself
+    is not changed, no ``.aux.xml`` is written). Where the folder cannot be written, the scan is
+    read without overviews (full-resolution windows: slower, the same results)."""
+    reader = RasterReader(path, what)
+    if reader.overview_sizes or max(reader.width, reader.height) <= OVERVIEW_MIN_PX:
+        return reader
+    factors, f = [], 2
+    while max(reader.width, reader.height) / f >= 256:
+        factors.append(f)
+        f *= 2
+    reader.close()
+    built = False
+    with _quiet_no_pam() as gdal:
+        old = {k: gdal.GetConfigOption(k) for k in ("COMPRESS_OVERVIEW", "GDAL_TIFF_OVR_BLOCKSIZE")}
+        gdal.SetConfigOption("COMPRESS_OVERVIEW", "DEFLATE")
+        gdal.SetConfigOption("GDAL_TIFF_OVR_BLOCKSIZE", "256")
+        try:
+            ds = gdal.OpenEx(str(reader.path), gdal.OF_RASTER | gdal.OF_READONLY)
+            if ds is not None:
+                built = ds.BuildOverviews("AVERAGE", factors) == 0
+                ds = None
+        finally:
+            for k, v in old.items():
+                gdal.SetConfigOption(k, v)
+    if not built:  # a read-only folder: no overviews, still correct
+        ovr = Path(str(reader.path) + ".ovr")
+        if ovr.exists() and ovr.stat().st_size == 0:
+            ovr.unlink(missing_ok=True)
+    return RasterReader(path, what)
+
+
 def polygonize_labels(labels: np.ndarray, grid: GridSpec, wkt: str, names: list[str], path,
                       layer_name: str = "seamlines") -> int:
     """Polygons of the regions of equal label (h × w int; −1: none) as GeoJSON with a ``photo``

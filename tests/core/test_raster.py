@@ -80,3 +80,35 @@ def test_errors_name_the_raster(tmp_path):
     (tmp_path / "junk.tif").write_text("not a raster")
     with pytest.raises(InputError, match="scan of photo 7 .*cannot be read"):
         open_raster(tmp_path / "junk.tif", "scan of photo 7")
+
+
+def test_a_big_scan_without_overviews_gets_external_ones_once_and_is_not_changed(tmp_path):
+    from aerotri_core.raster import open_scan
+
+    gdal = pytest.importorskip("osgeo.gdal")
+    path = tmp_path / "scan.tif"
+    ds = gdal.GetDriverByName("GTiff").Create(str(path), 3000, 2100, 1, gdal.GDT_Byte, ["TILED=YES"])
+    img = (np.add.outer(np.arange(2100), np.arange(3000)) % 251).astype(np.uint8)
+    ds.GetRasterBand(1).WriteArray(img)
+    ds = None
+    before = path.read_bytes()
+    reader = open_scan(path, "scan of photo 1")
+    assert reader.overview_sizes and reader.overview_sizes[0] == (1500, 1050)
+    assert (tmp_path / "scan.tif.ovr").is_file() and not (tmp_path / "scan.tif.aux.xml").exists()
+    assert path.read_bytes() == before  # the archive scan itself is untouched
+    data, valid = reader.read(0, 0, 64, 64)
+    assert valid.all() and np.array_equal(data[0], img[:64, :64])
+    reader.close()
+    stamp = (tmp_path / "scan.tif.ovr").stat().st_mtime_ns
+    open_scan(path, "scan of photo 1").close()  # built once
+    assert (tmp_path / "scan.tif.ovr").stat().st_mtime_ns == stamp
+
+
+def test_a_small_scan_gets_no_overviews(tmp_path):
+    from aerotri_core.raster import open_scan
+
+    gdal = pytest.importorskip("osgeo.gdal")
+    path = tmp_path / "small.tif"
+    gdal.GetDriverByName("GTiff").Create(str(path), 500, 400, 1, gdal.GDT_Byte).FlushCache()
+    open_scan(path).close()
+    assert not (tmp_path / "small.tif.ovr").exists()
