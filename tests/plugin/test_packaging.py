@@ -23,7 +23,7 @@ def test_metadata_is_complete():
     assert not missing, missing
     assert general["name"] == "aerotri"
     assert general["qgisMinimumVersion"] == "3.22"
-    assert general["version"] == "0.1.0"
+    assert general["version"] == "0.2.0"
     assert general["hasProcessingProvider"] == "yes"
     assert (PLUGIN_DIR / general["icon"]).is_file()
 
