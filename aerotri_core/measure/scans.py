@@ -14,7 +14,6 @@ fitted to the fiducial table (film) or the pixel grid (digital), through
 from __future__ import annotations
 
 import csv
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,13 +23,9 @@ from ..errors import InputError
 from ..imaging.forward import ImageModel
 from ..imaging.refine import fit_interior
 from ..project import Camera, CameraKind, Strip
+from ..project.document import load_document
 from ..project.reader import _read_camera, _read_strip, _Section  # the project file's own section readers
 from ..project.tables import read_table
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 
 @dataclass
@@ -64,14 +59,7 @@ class ScanProject:
 def read_scan_project(path) -> ScanProject:
     """Read the project file for measuring (see the module docstring)."""
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
-    except FileNotFoundError:
-        raise InputError(f"project file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"project file {path} cannot be read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path.name}: not valid TOML: {exc}") from None
+    doc = load_document(path)
     file, base = path.name, path.parent
     cameras: dict[str, Camera] = {}
     if "camera" in doc:

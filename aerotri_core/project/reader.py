@@ -8,13 +8,13 @@ the file, the key or line, and what was expected.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from .document import load_document
 from .model import (
     IO_MODELS,
     Camera,
@@ -33,13 +33,6 @@ from .model import (
 from .schema import check_keys
 from .selfcal import read_calibrate, read_calibration_sigma, read_datum
 from .tables import Table, _Numbers, check_id, read_table
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
-
 
 # ---------------------------------------------------------------------------------------
 # TOML helpers
@@ -192,16 +185,7 @@ def _read_strip(sec: _Section, default_name: str) -> Strip:
 def read_project(path, method: str | None = None) -> Project:
     """Read and check a project file and its tables."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise InputError(f"project file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"project file {path} cannot be read: {exc}") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path.name}: not valid TOML: {exc}") from None
+    doc = load_document(path)
     file = path.name
     check_keys(doc, file)
     base = path.parent
