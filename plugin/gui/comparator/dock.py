@@ -570,6 +570,8 @@ class ComparatorDock(QgsDockWidget):
     def _task_done(self, task: MeasureTask) -> None:
         self.task = None
         self.cancel_button.setEnabled(False)
+        if task.cancelled or task.error:  # a bar left at the step where it stopped reads as work still going on
+            self.progress.setValue(0)
         if task.cancelled:
             self._say(tr("{what}: cancelled, nothing written.").format(what=task.description()))
         elif task.error:
