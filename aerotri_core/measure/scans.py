@@ -24,7 +24,7 @@ from ..imaging.forward import ImageModel
 from ..imaging.refine import fit_interior
 from ..project import Camera, CameraKind, Strip
 from ..project.document import load_document
-from ..project.reader import _read_camera, _read_strip, _Section  # the project file's own section readers
+from ..project.reader import _Section, read_cameras, read_strips  # the project file's own section readers
 from ..project.tables import read_table
 
 
@@ -61,19 +61,8 @@ def read_scan_project(path) -> ScanProject:
     path = Path(path)
     doc = load_document(path)
     file, base = path.name, path.parent
-    cameras: dict[str, Camera] = {}
-    if "camera" in doc:
-        cameras["default"] = _read_camera(_Section(doc["camera"], "camera", file))
-    for cname, cdata in doc.get("cameras", {}).items():
-        cameras[str(cname)] = _read_camera(_Section(cdata, f"cameras.{cname}", file))
-    if not cameras:
-        raise InputError(f"{file}: no [camera] table; the camera's focal_length_mm at least is needed")
-    if "strip" in doc:
-        strips = [_read_strip(_Section(doc["strip"], "strip", file), "strip")]
-    elif isinstance(doc.get("strips"), list):
-        strips = [_read_strip(_Section(s, f"strips #{i + 1}", file), f"S{i + 1}") for i, s in enumerate(doc["strips"])]
-    else:
-        raise InputError(f"{file}: no [strip] or [[strips]]: the photos in flight order are needed")
+    cameras = read_cameras(doc, file)
+    strips = read_strips(doc, file)
     meas = _Section(doc.get("measurements", {}), "measurements", file)
     photo_camera: dict[str, str] = {}
     photo_enh: dict[str, np.ndarray] = {}

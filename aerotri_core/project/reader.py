@@ -182,20 +182,8 @@ def _read_strip(sec: _Section, default_name: str) -> Strip:
     return strip
 
 
-def read_project(path, method: str | None = None) -> Project:
-    """Read and check a project file and its tables."""
-    path = Path(path)
-    doc = load_document(path)
-    file = path.name
-    check_keys(doc, file)
-    base = path.parent
-    proj = _Section(doc.get("project", {}), "project", file)
-    name = proj.text("name", path.stem)
-    crs = proj.text("crs")
-    method = method or proj.text("method", "strip", choices=["strip", "bundle"])
-    if method not in ("strip", "bundle"):
-        raise InputError(f"method must be strip or bundle, got {method!r}")
-
+def read_cameras(doc: dict, file: str) -> dict[str, Camera]:
+    """The cameras of a project document: ``[camera]`` (named "default") and ``[cameras.NAME]``."""
     cameras: dict[str, Camera] = {}
     if "camera" in doc:
         cameras["default"] = _read_camera(_Section(doc["camera"], "camera", file))
@@ -203,7 +191,11 @@ def read_project(path, method: str | None = None) -> Project:
         cameras[str(cname)] = _read_camera(_Section(cdata, f"cameras.{cname}", file))
     if not cameras:
         raise InputError(f"{file}: no [camera] table; the camera's focal_length_mm at least is needed")
+    return cameras
 
+
+def read_strips(doc: dict, file: str) -> list[Strip]:
+    """The strips of a project document (``[strip]`` or ``[[strips]]``), each photo in one strip only."""
     if "strip" in doc and "strips" in doc:
         raise InputError(f"{file}: give either [strip] or [[strips]], not both")
     if "strip" in doc:
@@ -222,7 +214,25 @@ def read_project(path, method: str | None = None) -> Project:
             seen[p] = s.name
     if len({s.name for s in strips}) != len(strips):
         raise InputError(f"{file}: strip names must be unique")
+    return strips
 
+
+def read_project(path, method: str | None = None) -> Project:
+    """Read and check a project file and its tables."""
+    path = Path(path)
+    doc = load_document(path)
+    file = path.name
+    check_keys(doc, file)
+    base = path.parent
+    proj = _Section(doc.get("project", {}), "project", file)
+    name = proj.text("name", path.stem)
+    crs = proj.text("crs")
+    method = method or proj.text("method", "strip", choices=["strip", "bundle"])
+    if method not in ("strip", "bundle"):
+        raise InputError(f"method must be strip or bundle, got {method!r}")
+
+    cameras = read_cameras(doc, file)
+    strips = read_strips(doc, file)
     meas = _Section(doc.get("measurements", {}), "measurements", file)
     ctrl_sec = _Section(doc.get("control", {}), "control", file)
     corr = _Section(doc.get("corrections", {}), "corrections", file)
