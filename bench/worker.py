@@ -209,7 +209,7 @@ def pycolmap(spec: dict) -> dict:
 
 
 _NO_REPORT = ("import sys; sys.modules['aerotri_core.report.html'] = None\n"  # write_outputs' own fallback
-              "from aerotri_core.cli.main import main\nraise SystemExit(main(sys.argv[1:]))")
+              "from aerotri_core.cli import main\nraise SystemExit(main(sys.argv[1:]))")
 
 
 def cli(spec: dict) -> dict:
