@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import sys
 
-from qgis.core import QgsApplication
+from qgis.core import QgsApplication, QgsProject
 from qgis.PyQt.QtCore import QCoreApplication, QLocale, QSettings, Qt, QTranslator
 from qgis.PyQt.QtGui import QIcon
 from qgis.PyQt.QtWidgets import QAction
 
 from .paths import I18N_DIR, icon_path
 from .processing.provider import AerotriProvider
+from .qgis_io.results import unreference
 
 MENU = "&aerotri"
 
@@ -56,6 +57,7 @@ class AerotriPlugin:
         self.comparator_action: QAction | None = None
         self.comparator = None  # the ComparatorDock, made on first use
         self.translator: QTranslator | None = None
+        self._unreferencing = False  # unreference connected to QgsProject.layersAdded
         self._install_translator()
 
     def _install_translator(self) -> None:
@@ -77,6 +79,9 @@ class AerotriPlugin:
     # --- GUI --------------------------------------------------------------------------
     def initGui(self) -> None:  # noqa: N802 - QGIS API name
         self.initProcessing()
+        if not self._unreferencing:  # LOCAL result layers get no CRS, also Processing's (qgis_io.results)
+            QgsProject.instance().layersAdded.connect(unreference)
+            self._unreferencing = True
         if self.iface is None:
             return
         self.action = QAction(QIcon(icon_path()), tr("Aerotriangulation…"), self.iface.mainWindow())
@@ -136,6 +141,9 @@ class AerotriPlugin:
         if self.provider is not None:
             QgsApplication.processingRegistry().removeProvider(self.provider)
             self.provider = None
+        if self._unreferencing:
+            QgsProject.instance().layersAdded.disconnect(unreference)
+            self._unreferencing = False
         if self.translator is not None:
             QCoreApplication.removeTranslator(self.translator)
             self.translator = None

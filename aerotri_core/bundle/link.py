@@ -241,16 +241,23 @@ def run_bundle(project, refined, control, ground, frame, prog):
     residual_rows = []
     units = prob.image_model.units if prob.image_model is not None else ["mm"] * len(prob.photo_ids)
     v_meas = res.residual_measured if res.residual_measured is not None else res.residual_mm
-    for k, r in enumerate(rows):
-        flag = "rejected" if not res.active[k] else ("yes" if res.blunder[k] else "")
+    rows = np.asarray(rows, dtype=np.int64)
+    # columns as Python lists once (tolist), not a numpy scalar per cell
+    photo_col, point_col = ip.photo[rows].astype(str).tolist(), ip.point[rows].astype(str).tolist()
+    v_um = (res.residual_mm * 1000).tolist()
+    w_col = np.asarray(res.w).tolist()
+    red_col = np.asarray(res.redundancy_number, float).reshape(len(rows), -1).mean(axis=1).tolist()
+    xy_col = refined.xy_mm[rows].tolist()
+    vm_col = np.asarray(v_meas).tolist()
+    unit_col = [units[k] for k in np.asarray(prob.obs_photo).tolist()]
+    active, blunder = np.asarray(res.active, bool).tolist(), np.asarray(res.blunder, bool).tolist()
+    for k in range(len(rows)):
         residual_rows.append({
-            "photo": str(ip.photo[r]), "point": str(ip.point[r]),
-            "vx_um": float(res.residual_mm[k, 0] * 1000), "vy_um": float(res.residual_mm[k, 1] * 1000),
-            "w_x": float(res.w[k, 0]), "w_y": float(res.w[k, 1]),
-            "redundancy": float(np.mean(res.redundancy_number[k])), "blunder": flag,
-            "x_mm": float(refined.xy_mm[r, 0]), "y_mm": float(refined.xy_mm[r, 1]),
-            "vx_meas": float(v_meas[k, 0]), "vy_meas": float(v_meas[k, 1]),
-            "meas_unit": units[prob.obs_photo[k]],
+            "photo": photo_col[k], "point": point_col[k],
+            "vx_um": v_um[k][0], "vy_um": v_um[k][1], "w_x": w_col[k][0], "w_y": w_col[k][1],
+            "redundancy": red_col[k], "blunder": "rejected" if not active[k] else ("yes" if blunder[k] else ""),
+            "x_mm": xy_col[k][0], "y_mm": xy_col[k][1], "vx_meas": vm_col[k][0], "vy_meas": vm_col[k][1],
+            "meas_unit": unit_col[k],
         })
     ctrl_ids = [prob.point_ids[i] for i in prob.ctrl_point]
     stats = Adjustment(

@@ -79,11 +79,11 @@ def write_outputs(solution: Solution, out_dir) -> list[Path]:
             _write_csv(stage / "cameras.csv", CAMERA_COLUMNS, camera_rows(solution.report["cameras"]))
         with open(stage / "report.json", "w", encoding="utf-8") as fh:
             json.dump(_clean(solution.report), fh, indent=2, allow_nan=False)
-        for table in ("points", "photos"):
-            with open(stage / f"{table}.geojson", "w", encoding="utf-8") as fh:
-                json.dump(_clean(geojson(solution, table)), fh, allow_nan=False)
-        with open(stage / "footprints.geojson", "w", encoding="utf-8") as fh:
-            json.dump(_clean(footprints_geojson(solution)), fh, allow_nan=False)
+        for table in ("points", "photos"):  # json.dumps: the C encoder (json.dump is pure Python)
+            (stage / f"{table}.geojson").write_text(json.dumps(_clean(geojson(solution, table)), allow_nan=False),
+                                                    encoding="utf-8")
+        (stage / "footprints.geojson").write_text(json.dumps(_clean(footprints_geojson(solution)), allow_nan=False),
+                                                  encoding="utf-8")
         write_html: Callable[[Solution, Any], None] | None
         try:
             from ..report.html import write_html

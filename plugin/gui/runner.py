@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import os
 
-from qgis.core import Qgis, QgsApplication, QgsLayerTreeGroup, QgsMessageLog, QgsProject
+from qgis.core import Qgis, QgsApplication, QgsCoordinateReferenceSystem, QgsLayerTreeGroup, QgsMessageLog, QgsProject
 from qgis.gui import QgsMessageBar
 from qgis.PyQt.QtCore import QCoreApplication, QObject, QUrl, pyqtSignal
 from qgis.PyQt.QtGui import QDesktopServices
@@ -28,9 +28,11 @@ from ..qgis_io.results import (
     find_group,
     group_layers,
     place_local,
+    unreference,
     read_edits,
     relate,
     remove_group,
+    set_project_crs,
     summary,
 )
 from .task import TriangulationTask, default_gpkg
@@ -96,10 +98,6 @@ def _summary(solution) -> str:
     if isinstance(sigma0, (int, float)) and not math.isnan(sigma0):
         text += tr(", sigma0 = {sigma0}").format(sigma0=f"{sigma0:.3g}")
     return text + "."
-
-
-def _is_engineering(crs) -> bool:
-    return crs.isValid() and crs.toWkt().upper().startswith(("ENGCRS", "ENGINEERING", "LOCAL_CS"))
 
 
 class RunController(QObject):
@@ -227,14 +225,15 @@ class RunController(QObject):
         commit_staged(task.staged_gpkg, task.gpkg_path)
         task.staged_gpkg = None
         layers = load_gpkg_layers(task.gpkg_path, task.gpkg_names, task.layers.all())
-        # the CRS as the GeoPackage gives it back (for LOCAL not equal to the WKT it was written from,
-        # and two unequal engineering CRSs have no transform between them)
-        crs = next((layer.crs() for layer in layers if layer.isSpatial() and layer.crs().isValid()),
-                   solution_crs(solution.crs, solution.crs_wkt))
+        unreference(layers)  # LOCAL: no CRS in QGIS (qgis_io.results.unreference)
+        # the CRS as the GeoPackage gives it back; none for LOCAL
+        crs = QgsCoordinateReferenceSystem() if is_local(solution.crs) else next(
+            (layer.crs() for layer in layers if layer.isSpatial() and layer.crs().isValid()),
+            solution_crs(solution.crs, solution.crs_wkt))
         only_results = all(isinstance(node, QgsLayerTreeGroup) and node.customProperty(PROJECT_PROPERTY)
                            for node in project.layerTreeRoot().children())
-        if not project.mapLayers() and crs.isValid():
-            project.setCrs(crs)  # an empty project takes the result's CRS (as QGIS does for a first layer)
+        if not project.mapLayers():
+            set_project_crs(project, crs)  # an empty project takes the result's CRS (as QGIS does for a first layer)
         group = project.layerTreeRoot().insertGroup(index, solution.name)
         group.setCustomProperty(PROJECT_PROPERTY, str(task.project_path))
         group.setCustomProperty(GPKG_PROPERTY, str(task.gpkg_path))
@@ -244,7 +243,7 @@ class RunController(QObject):
             group.addLayer(layer)
         relate(project, layers)
         note = None
-        if is_local(solution.crs) or _is_engineering(project.crs()):
+        if is_local(solution.crs) or not project.crs().isValid():
             note = place_local(project, group, layers, crs, only_results)
         return group, layers, note
 

@@ -32,10 +32,10 @@ class TriangulateAlgorithm(AerotriAlgorithm):
             "<code>exaggeration</code>); <code>flagged</code> = 1 where the w-test flags it.<br>"
             "<b>OUTPUT_REPORT</b>: report.html; <b>OUTPUT_FOLDER</b>: every file the command line writes.<br>"
             "GeoPackage outputs carry their style (layer_styles). "
-            "Coordinates are in the project CRS. A <code>LOCAL</code> project gives layers in the engineering "
-            "CRS \"aerotri LOCAL\" (Cartesian metres, not georeferenced): QGIS draws them only in a project "
-            "whose CRS is \"aerotri LOCAL\" (an empty project takes it from the first layer), never over "
-            "georeferenced layers."
+            "Coordinates are in the project CRS. A <code>LOCAL</code> project (Cartesian metres, not "
+            "georeferenced) writes its layers in the engineering CRS \"aerotri LOCAL\"; loaded into QGIS "
+            "(with the aerotri plugin active) they have no CRS (QGIS's \"No CRS\": never reprojected), so "
+            "draw them in a project with no CRS, not over georeferenced layers."
         )
 
     def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name

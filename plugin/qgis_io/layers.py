@@ -70,8 +70,8 @@ LOCAL_CRS_WKT = (
 LOCAL_ABSTRACT = QT_TRANSLATE_NOOP(
     CONTEXT,
     'The project CRS is "LOCAL": E, N, H are Cartesian metres of an engineering (local) system, '
-    'not georeferenced. The layer has the engineering CRS "aerotri LOCAL" for that reason: it '
-    "cannot be reprojected or overlaid on georeferenced data.",
+    'not georeferenced. Its file keeps them in the engineering CRS "aerotri LOCAL"; in QGIS the layer '
+    'has no CRS ("No CRS"): it is never reprojected and must not be overlaid on georeferenced data.',
 )
 
 

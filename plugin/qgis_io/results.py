@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from qgis.core import (
     QgsCoordinateReferenceSystem,
     QgsLayerTreeGroup,
+    QgsMapLayer,
     QgsProject,
     QgsRelation,
     QgsVectorLayer,
@@ -145,30 +146,59 @@ def read_edits(group, control_types: dict[str, str]) -> Edits:
 
 
 # --- LOCAL results --------------------------------------------------------------------------
+LOCAL_CRS_NAME = "aerotri LOCAL"  # the engineering CRS of layers.LOCAL_CRS_WKT, as files carry it
+
+
+def is_engineering(crs: QgsCoordinateReferenceSystem) -> bool:
+    """An engineering (local, not georeferenced) CRS."""
+    return crs.isValid() and crs.toWkt().upper().startswith(("ENGCRS", "ENGINEERING", "LOCAL_CS"))
+
+
+def is_local_crs(crs: QgsCoordinateReferenceSystem) -> bool:
+    """The engineering CRS "aerotri LOCAL" a LOCAL result is written in (the GeoPackage gives it
+    back as WKT1 ``LOCAL_CS``, not equal to the WKT2 it was written from, but with its name)."""
+    return is_engineering(crs) and crs.description() == LOCAL_CRS_NAME
+
+
+def unreference(layers: Sequence[QgsMapLayer]) -> None:
+    """Layers in "aerotri LOCAL" get no CRS in QGIS (QGIS's own "No CRS": drawn in their metres,
+    never reprojected). Their files keep the engineering CRS; in QGIS 3.22 a layer or map in an
+    engineering CRS makes the desktop look for transformations that cannot exist (to WGS 84 for
+    the layer's extent, to the ellipsoid for measurements, from the previous project CRS) and show
+    each failure as a red "No transform available" error. Connected to ``QgsProject.layersAdded``
+    too (it comes before QGIS asks for a layer's extent), for Processing outputs and projects
+    saved before; a saved project keeps "No CRS" for these layers."""
+    for layer in layers:
+        if is_local_crs(layer.crs()):
+            layer.setCrs(QgsCoordinateReferenceSystem())
+
+
 def other_layers(project: QgsProject, crs: QgsCoordinateReferenceSystem, exclude: Sequence[QgsVectorLayer] = ()):
-    """Layers of ``project`` (other than ``exclude``) in a CRS other than ``crs``."""
+    """Spatial layers of ``project`` (other than ``exclude``) that cannot be drawn with layers in
+    ``crs``: georeferenced ones for a LOCAL result (no CRS), and those without a CRS for a
+    georeferenced one (QGIS reprojects between georeferenced CRSs)."""
     ids = {layer.id() for layer in exclude}
-    return [layer for layer in project.mapLayers().values() if layer.id() not in ids and layer.crs().isValid()
-            and layer.crs() != crs]
+    return [layer for layer in project.mapLayers().values() if layer.id() not in ids and layer.isSpatial()
+            and layer.crs().isValid() != crs.isValid()]
 
 
 def set_project_crs(project: QgsProject, crs: QgsCoordinateReferenceSystem) -> None:
-    """The project CRS; an engineering (LOCAL) CRS also gets planimetric measurements (ellipsoid
-    NONE), else QGIS tries to transform it to the ellipsoid's geographic CRS for scales and
-    distances and logs "Cannot create transform" errors."""
+    """The project CRS; "No CRS" (``crs`` invalid: a LOCAL result) also gets planimetric
+    measurements (ellipsoid NONE)."""
     project.setCrs(crs)
-    if crs.toWkt().upper().startswith(("ENGCRS", "ENGINEERING", "LOCAL_CS")):
+    if not crs.isValid():
         project.setEllipsoid("NONE")
 
 
 def place_local(project: QgsProject, group, layers: Sequence[QgsVectorLayer], crs: QgsCoordinateReferenceSystem,
                 only_results: bool) -> str | None:
-    """Make a LOCAL (engineering CRS) result drawable without "No transform available" errors.
+    """Keep LOCAL (no CRS) and georeferenced results from being drawn over each other.
 
-    The project's own layers cannot be drawn with an engineering CRS nor the reverse: when the
-    project holds nothing but aerotri result groups (``only_results``) the project CRS becomes
-    the result's and the other result groups are hidden; otherwise the new group is added hidden
-    and the returned message says what to do. None when nothing needed doing.
+    ``crs`` is the new result's: invalid for LOCAL. When the project's other spatial layers are
+    of the other kind and the project holds nothing but aerotri result groups (``only_results``),
+    the project CRS becomes the result's and those layers are hidden; with other layers of the
+    user's, the new group is added hidden. The returned message says what was done; None when
+    nothing needed doing.
     """
     others = other_layers(project, crs, layers)
     if not others:
@@ -181,15 +211,20 @@ def place_local(project: QgsProject, group, layers: Sequence[QgsVectorLayer], cr
             node = project.layerTreeRoot().findLayer(layer.id())
             if node is not None:
                 node.setItemVisibilityChecked(False)
-        return tr("the results are in the engineering CRS \"aerotri LOCAL\" (not georeferenced): the project CRS "
-                  "is now \"aerotri LOCAL\" and the georeferenced result groups are hidden (tick them again after "
-                  "setting a georeferenced project CRS)")
+        if not crs.isValid():
+            return tr("the results are LOCAL (not georeferenced): the project now has no CRS and the georeferenced "
+                      "result groups are hidden (tick them again after setting a project CRS)")
+        return tr("the project CRS is now {crs} and the LOCAL (not georeferenced) result groups are hidden: "
+                  "they cannot be drawn with georeferenced layers").format(crs=crs.authid() or crs.description())
     group.setItemVisibilityChecked(False)
-    return tr("the results are in the engineering CRS \"aerotri LOCAL\" (not georeferenced) and cannot be drawn "
-              "with this project's georeferenced layers, so the group {group!r} was added hidden. To see them, "
-              "open a new QGIS project and run again (its CRS becomes \"aerotri LOCAL\"), or set this project's "
-              "CRS to \"aerotri LOCAL\" (Project ▸ Properties ▸ CRS) and hide the georeferenced layers"
-              ).format(group=group.name())
+    if not crs.isValid():
+        return tr("the results are LOCAL (not georeferenced) and cannot be drawn with this project's georeferenced "
+                  "layers, so the group {group!r} was added hidden. To see them, open a new QGIS project and run "
+                  "again (it then has no CRS), or set this project to No CRS (Project ▸ Properties ▸ CRS ▸ "
+                  "No CRS) and hide the georeferenced layers").format(group=group.name())
+    return tr("the results are georeferenced and cannot be drawn with this project's layers without a CRS, so the "
+              "group {group!r} was added hidden. To see them, set a project CRS (Project ▸ Properties ▸ CRS) and "
+              "hide the layers without a CRS").format(group=group.name())
 
 
 # --- the summary of a solution ------------------------------------------------------------------

@@ -214,7 +214,9 @@ def test_import_sxb_from_dbat_files_then_run_bundle(plugin, iface, qtbot, tmp_pa
     layers = group_layers(project_name(out / "project.toml"))
     assert list(layers) == LAYER_NAMES
     points = layers["ground points"]
-    assert points.crs().description() == "aerotri LOCAL"
+    # no CRS in QGIS, the engineering CRS in the file (plugin qgis_io.results.unreference)
+    assert not points.crs().isValid()
+    assert QgsVectorLayer(points.source(), "file", "ogr").crs().description() == "aerotri LOCAL"
     rows = layer_rows(points, "point")
     approx_rows(rows, sxb_cli_points, tol=1e-6)
     assert {pid for pid, r in rows.items() if r["type"] == "CHECK"} == {"351", "410"}

@@ -254,11 +254,14 @@ def _render_errors(project) -> list[str]:
     errors: list[str] = []
     visible = [node.layer() for node in project.layerTreeRoot().findLayers() if node.isVisible()
                and node.layer().isSpatial()]
-    engineering = project.crs().toWkt().startswith("ENGCRS")
     for layer in visible:
-        # an engineering CRS has no transform to or from any other CRS: such layers must share the project's
-        if layer.crs() != project.crs() and (engineering or layer.crs().toWkt().startswith("ENGCRS") or not
-                                             QgsCoordinateTransform(layer.crs(), project.crs(), project).isValid()):
+        # a layer without a CRS (LOCAL) drawn with georeferenced ones, or the reverse, lands at a wrong place
+        # without any message; an engineering CRS has no transform to or from any other CRS
+        if layer.crs().isValid() != project.crs().isValid() or any(
+                c.isValid() and c.toWkt().startswith(("ENGCRS", "LOCAL_CS")) for c in (layer.crs(), project.crs())):
+            errors.append(f"{layer.name()}: {layer.crs().description() or 'no CRS'} in a project with "
+                          f"{project.crs().description() or 'no CRS'}")
+        elif layer.crs() != project.crs() and not QgsCoordinateTransform(layer.crs(), project.crs(), project).isValid():
             errors.append(f"No transform available between {layer.crs().description()} and "
                           f"{project.crs().description()} ({layer.name()})")
     settings = QgsMapSettings()
@@ -298,22 +301,47 @@ def test_local_project_after_a_projected_one_has_no_transform_errors(plugin, ifa
     assert ok, dialog.controller.last_error
     group = project.layerTreeRoot().findGroup(project_name(toml))
     assert group is not None and group.isVisible()
-    assert project.crs().description() == "aerotri LOCAL" and project.ellipsoid() == "NONE"
+    assert not project.crs().isValid() and project.ellipsoid() == "NONE"  # QGIS's "No CRS"
+    assert all(not layer.crs().isValid() for layer in group_layers(project_name(toml)).values())
     assert not _render_errors(project)
     # no "No transform available" (what QGIS's desktop shows in red when it draws a layer it cannot
-    # transform) and nothing from aerotri; QGIS 3.22's core itself still logs "Cannot create transform
-    # between  and EPSG:4326" once when it computes a LOCAL layer's WGS 84 extent (docs/notes/results13.md)
+    # transform) and nothing from aerotri; that the log holds nothing at all is checked in a fresh QGIS
+    # (test_local_after_projected_logs_nothing_in_a_fresh_qgis: here earlier tests' lookups are cached)
     assert not [m for m in logged if "no transform available" in m[1].lower() or m[0] == "aerotri"
                 and "transform" in m[1].lower()]
     assert not messages(iface, Qgis.Critical)
     infos = messages(iface, Qgis.Info)
-    assert len([m for m in infos if "aerotri LOCAL" in m]) == 1  # one message what happened
+    assert len([m for m in infos if "LOCAL (not georeferenced)" in m]) == 1  # one message what happened
     # the check can fail: the projected group made visible again meets the transform error
     other = next(g for g in project.layerTreeRoot().children()
                  if isinstance(g, QgsLayerTreeGroup) and g.name() == project_name(sample_copy))
     other.setItemVisibilityCheckedRecursive(True)
     assert _render_errors(project)
     other.setItemVisibilityCheckedRecursive(False)
+    # and back: a projected run takes the project CRS again and hides the LOCAL group
+    clear_messages(iface)
+    dialog, ok = run_dialog(plugin, qtbot, sample_copy, tmp_path / "out")
+    assert ok, dialog.controller.last_error
+    assert project.crs().authid() == "EPSG:32616"
+    assert not any(node.isVisible() for node in group.findLayers() if node.layer().isSpatial())
+    assert not _render_errors(project)
+    assert len([m for m in messages(iface, Qgis.Info) if "EPSG:32616" in m and "hidden" in m]) == 1
+
+
+FRESH = Path(__file__).with_name("fresh_local_log.py")
+
+
+@pytest.mark.parametrize("as_is", [True, False], ids=["as-is", "engineering-crs"])
+def test_local_after_projected_logs_nothing_in_a_fresh_qgis(as_is, tmp_path):
+    """A fresh QGIS (fresh_local_log.py): after a LOCAL run that follows a projected one no
+    coordinate-operation lookup fails (the desktop's red errors) and the message log holds no error;
+    with the LOCAL layers in their engineering CRS both happen."""
+    env = {**core_env(), "AEROTRI_FRESH_AS_IS": "1" if as_is else "0"}
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(FRESH),
+                           "--basetemp", str(tmp_path / "t")], cwd=REPO, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+    assert "1 passed" in proc.stdout
 
 
 def test_local_result_in_a_project_with_other_layers_is_added_hidden(plugin, iface, qtbot, sample_copy, tmp_path):
@@ -330,7 +358,7 @@ def test_local_result_in_a_project_with_other_layers_is_added_hidden(plugin, ifa
     group = project.layerTreeRoot().findGroup(project_name(toml))
     assert not group.isVisible() and project.crs().authid() == "EPSG:4326"
     assert not _render_errors(project)
-    infos = [m for m in messages(iface, Qgis.Info) if "aerotri LOCAL" in m]
+    infos = [m for m in messages(iface, Qgis.Info) if "LOCAL (not georeferenced)" in m]
     assert len(infos) == 1 and "Project ▸ Properties ▸ CRS" in infos[0]
     assert local.is_dir()
 

@@ -11,7 +11,7 @@ import sys
 import pytest
 import tomllib
 from plugin_helpers import approx_rows, click_run, group_layers, layer_rows, open_dialog, read_csv
-from qgis.core import QgsProject, QgsWkbTypes
+from qgis.core import QgsProject, QgsVectorLayer, QgsWkbTypes
 
 
 def module(name: str):
@@ -74,8 +74,10 @@ def test_local_project_in_the_dialog(plugin, qtbot, local_project, tmp_path):
     layers = group_layers(name)
     for layer in layers.values():
         assert "LOCAL" in layer.abstract()
-    for layer in (layers["ground points"], layers["camera stations"]):
-        assert layer.crs().description() == "aerotri LOCAL" and not layer.crs().isGeographic()
+    for layer in (layers["ground points"], layers["camera stations"]):  # no CRS in QGIS; in the file:
+        assert not layer.crs().isValid()
+        kept = QgsVectorLayer(layer.source(), "file", "ogr").crs()
+        assert kept.description() == "aerotri LOCAL" and not kept.isGeographic()
     cli = {r["point"]: r for r in read_csv(tmp_path / "out" / "points.csv")}
     approx_rows(layer_rows(layers["ground points"], "point"), cli)
 
@@ -85,8 +87,6 @@ def test_local_project_in_processing(plugin, local_project, tmp_path):
 
     result = processing.run("aerotri:triangulate", {"PROJECT": str(local_project),
                                                     "OUTPUT_POINTS": str(tmp_path / "p.gpkg")})
-    from qgis.core import QgsVectorLayer
-
     layer = QgsVectorLayer(result["OUTPUT_POINTS"], "p", "ogr")
     assert layer.isValid() and layer.featureCount() > 0
     assert layer.crs().description() == "aerotri LOCAL"  # not "Undefined geographic SRS"
