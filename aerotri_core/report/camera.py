@@ -3,7 +3,7 @@
 Reads report.json ``cameras`` (``bundle.calibration.camera_report``): a table of the
 parameters (value, sigma, start, prior), the correlations of the estimated parameters among
 themselves and their largest correlation with the exterior orientation, and the radial
-distortion curve with its 1σ and 2σ uncertainty band; the inner datum's statement when the
+distortion curve with its 1σ and 2σ uncertainty band (inline SVG, ``svg``); the inner datum's statement when the
 network is free. Every number carries its report.json path (``data-key``), as in ``html``.
 """
 
@@ -14,6 +14,8 @@ import html
 import numpy as np
 
 from ..solution import Solution
+from . import plots
+from .svg import Box, Figure, LegendEntry
 
 # units of the parameters as the tables print them
 UNITS = {"focal_length_mm": "mm", "principal_point_x_mm": "mm", "principal_point_y_mm": "mm",
@@ -63,29 +65,37 @@ def camera_section(sol: Solution, kit) -> str:
                        "its photos:</p>" + _table(["parameter", *cols], erow))
         dist = cam.get("distortion") or {}
         if cam.get("calibrated") and dist.get("radius_mm"):  # a fixed camera's curve is its calibration's
-            out.append(_figure(lambda s, c=cam: _plot_distortion(c), sol,
+            out.append(_figure(lambda s, c=cam, k=ci: _plot_distortion(c, f"fig-dist{k}"), sol,
                                f"Radial distortion of camera {cam['camera']}",
                                "dr (µm) against the radius (mm), up to the outermost measured point; the band "
                                "is ±1σ and ±2σ of the estimated k1…k3 (a-posteriori; none when they are fixed)."))
     return _section("Camera", "".join(out), "camera")
 
 
-def _plot_distortion(cam: dict):
-    from matplotlib.figure import Figure
-
+def _plot_distortion(cam: dict, id_prefix: str) -> str:
+    """The radial distortion curve dr(r) (µm against mm) with its ±1σ and ±2σ band, as SVG."""
     d = cam["distortion"]
     r = np.asarray(d["radius_mm"], float)
     dr = np.asarray(d["dr_um"], float)
     sig = np.asarray([np.nan if s is None else s for s in d["sigma_um"]], float)
-    fig = Figure(figsize=(6.0, 3.2))
-    ax = fig.add_subplot(111)
-    if np.isfinite(sig).any():
-        ax.fill_between(r, dr - 2 * sig, dr + 2 * sig, color="#c6dbef", label="±2σ")
-        ax.fill_between(r, dr - sig, dr + sig, color="#6baed6", label="±1σ")
-    ax.plot(r, dr, color="#08306b", label="dr")
-    ax.axhline(0.0, color="0.5", lw=0.6)
-    ax.set_xlabel("radius (mm)")
-    ax.set_ylabel("radial distortion (µm)")
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    return fig
+    has_band = bool(np.isfinite(sig).any())
+    band = np.nan_to_num(sig) if has_band else np.zeros(len(r))
+    width, height = 640.0, 340.0
+    fig = Figure(width, height, f"Radial distortion of camera {cam['camera']}", id_prefix)
+    ax = fig.axes(Box(75.0, 15.0, width - 95.0, height - 65.0), plots._range(r),
+                  plots._range(np.concatenate([dr - 2 * band, dr + 2 * band, [0.0]])))
+    entries = []
+    if has_band:
+        ax.fill_between(r, dr - 2 * sig, dr + 2 * sig, plots.BAND_2SIGMA, cls="band-2sigma")
+        ax.fill_between(r, dr - sig, dr + sig, plots.BAND_1SIGMA, cls="band-1sigma")
+        entries += [LegendEntry("±2σ", "box", plots.BAND_2SIGMA), LegendEntry("±1σ", "box", plots.BAND_1SIGMA)]
+    ax.hline(0.0, "#808080", 0.6)
+    ax.polylines([(r, dr)], plots.DISTORTION, 1.5, cls="distortion")
+    entries.append(LegendEntry("dr", "line", plots.DISTORTION, width_px=1.5))
+    ax.x_axis(size_px=plots.TICK_PX, grid=False)
+    ax.y_axis(size_px=plots.TICK_PX, grid=False)
+    ax.frame()
+    ax.xlabel("radius (mm)", plots.LABEL_PX)
+    ax.ylabel("radial distortion (µm)", plots.LABEL_PX)
+    ax.legend(entries, "best", size_px=plots.TICK_PX)
+    return fig.svg()

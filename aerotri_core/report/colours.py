@@ -2,8 +2,8 @@
 
 The HTML report (``report.html``) and the plugin's layer styles both read these constants,
 so a check point is the same orange square in the report's maps and on the QGIS map.
-Colours are ``#rrggbb``; markers are names both sides can map (matplotlib ``^ s o x``,
-QGIS ``triangle square circle cross``).
+Colours are ``#rrggbb``; markers are names both sides can map (the report's SVG markers
+``report.svg.MARKERS``, QGIS ``triangle square circle cross``).
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ FOOTPRINT = "#1f78b4"
 RESIDUAL_OK = "#1f4e9c"
 FLAGGED = "#d50000"
 REJECTED = "#ef6c00"
-
-MPL_MARKERS = {"triangle": "^", "square": "s", "circle": "o", "cross": "x"}
+#: the components of control and check point residuals (the report's residual bars)
+RESIDUAL_COMPONENTS = {"E": "#1f77b4", "N": "#2ca02c", "H": "#d62728"}
 
 
 def rgb(colour: str) -> tuple[int, int, int]:

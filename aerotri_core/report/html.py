@@ -1,10 +1,10 @@
 """report.html: the run's report for a person, one self-contained file (docs/format.md §4).
 
 The sections and tables come from ``sections`` (every value keyed to report.json or its
-table: ``data-key`` / ``data-table``, see there), the figures from ``plots`` (PNG drawn by
-matplotlib's Agg canvas on a bare ``Figure``, never ``pyplot``), embedded as ``data:`` URIs;
-this module assembles them into one document: inline CSS, no scripts, no external fonts or
-links.
+table: ``data-key`` / ``data-table``, see there), the figures from ``plots`` and ``camera``
+(SVG drawn by ``svg``, numpy only), inlined as ``<svg>`` elements with their ids unique in
+the document; this module assembles them into one document: inline CSS, no scripts, no
+external fonts or links.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ table.kv th{text-align:left;width:220px}table.kv td{text-align:left}
 .ok{border:1px solid #2e7d32;background:#eef8ee;border-radius:6px;padding:6px 14px;margin:10px 0}
 .note{color:#5a6272;font-style:italic}
 .scroll{max-height:360px;overflow:auto;display:inline-block;max-width:100%}
-figure{margin:10px 0 18px}figure img{max-width:100%;height:auto;border:1px solid #e3e6ec}
+figure{margin:10px 0 18px}figure svg{display:block;max-width:100%;height:auto;border:1px solid #e3e6ec}
 figcaption{color:#464e5e;font-size:13px;max-width:1000px}
 details{margin:8px 0}summary{cursor:pointer;font-weight:600}
 footer{margin-top:32px;color:#6b7383;font-size:12px}

@@ -631,17 +631,12 @@ def _generic(rep: dict, parts: tuple, v) -> str:
 
 
 def _figure(plot: Callable, data: PlotData, title: str, caption: str) -> str:
-    """A plot as an embedded PNG with caption; a note instead when it cannot be drawn."""
+    """A plot as inline SVG with caption; a note instead when it cannot be drawn."""
     try:
-        fig = plot(data)
-        if fig is None:
-            return ""
-        src = plots.png(fig)
-    except ImportError as exc:  # matplotlib missing: the report is still written
-        return _note(f"{html.escape(title)}: plot not drawn (matplotlib is not available: {html.escape(str(exc))}).")
+        svg = plot(data)
     except Exception as exc:  # a plot must never cost the run its outputs
         return _note(f"{html.escape(title)}: plot could not be drawn ({html.escape(type(exc).__name__)}: "
                      f"{html.escape(str(exc))}).")
-    alt = html.escape(title, quote=True)
-    return (f'<figure><img alt="{alt}" src="data:image/png;base64,{src}">'
-            f"<figcaption><b>{html.escape(title)}.</b> {caption}</figcaption></figure>")
+    if svg is None:
+        return ""
+    return f"<figure>{svg}<figcaption><b>{html.escape(title)}.</b> {caption}</figcaption></figure>"

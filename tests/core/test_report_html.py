@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import base64
 import copy
 import html
-import io
 import json
 import math
 import re
@@ -13,6 +11,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import xml.etree.ElementTree as ET
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -20,8 +19,10 @@ import numpy as np
 import pytest
 
 from aerotri_core import run, write_outputs
+from aerotri_core.report import plots
 from aerotri_core.report.html import key_path, render, write_html
 from aerotri_core.results.output import _clean
+from aerotri_core.solution import Solution
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "resources" / "sample" / "project.toml"
@@ -155,18 +156,177 @@ def check_tables(doc: Doc, solution) -> int:
     return n
 
 
-def images(text: str) -> list[bytes]:
-    return [base64.b64decode(m) for m in re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', text)]
+SVG = "{http://www.w3.org/2000/svg}"
 
 
-def not_blank(png: bytes | Path) -> tuple[tuple[int, int], float]:
+def svgs(text: str) -> list[str]:
+    """The inline ``<svg>`` elements of a document, as text."""
+    return re.findall(r"<svg\b.*?</svg>", text, re.S)
+
+
+def figures(text: str) -> list[ET.Element]:
+    """Each inline figure parsed as XML (fails on an ill-formed one)."""
+    return [ET.fromstring(s) for s in svgs(text)]
+
+
+def by_class(root: ET.Element, tag: str, cls: str) -> list[ET.Element]:
+    return [e for e in root.iter(SVG + tag) if cls in (e.get("class") or "").split()]
+
+
+def moves(d: str) -> np.ndarray:
+    """The points of the absolute moves (``M x y``) of a path: where each marker is centred."""
+    return np.array([(float(x), float(y)) for x, y in re.findall(r"M(-?[\d.]+) (-?[\d.]+)", d)]).reshape(-1, 2)
+
+
+def tick_value(text: str) -> float:
+    return float(text.replace("\u2212", "-"))
+
+
+def axis_map(axes: ET.Element) -> tuple[np.ndarray, np.ndarray]:
+    """(px per unit, offset) for x and y, fitted to the labelled tick marks of the axes (what a
+    reader reads off the figure): pixel = a · value + b."""
+    fits = []
+    for axis in ("x", "y"):
+        marks = moves(by_class(axes, "path", f"{axis}ticks")[0].get("d"))[:, 0 if axis == "x" else 1]
+        labels = [tick_value(t.text) for t in by_class(axes, "g", f"{axis}ticklabels")[0].iter(SVG + "text")]
+        assert len(labels) >= 2 and len(labels) == len(marks), (axis, labels, marks)
+        a, b = np.polyfit(np.array(labels), marks, 1)
+        assert np.abs(a * np.array(labels) + b - marks).max() < 0.2, "ticks are not evenly spaced"
+        fits.append((a, b))
+    return np.array([fits[0][0], fits[1][0]]), np.array([fits[0][1], fits[1][1]])
+
+
+def frame_of(axes: ET.Element) -> tuple[float, float, float, float]:
+    r = next(e for e in axes if e.tag == SVG + "rect")
+    return float(r.get("x")), float(r.get("y")), float(r.get("x")) + float(r.get("width")), \
+        float(r.get("y")) + float(r.get("height"))
+
+
+def legend_texts(root: ET.Element) -> list[str]:
+    return [t.text for g in by_class(root, "g", "legend") for t in g.iter(SVG + "text")]
+
+
+def drawn(root: ET.Element) -> int:
+    """Path commands drawn inside the clipped data layers of all axes of a figure."""
+    return sum(len(re.findall(r"[MLHVAZmlhvaz]", p.get("d", ""))) for g in root.iter(SVG + "g")
+               if g.get("clip-path") for p in g.iter(SVG + "path"))
+
+
+def check_figure(root: ET.Element) -> None:
+    """An SVG figure as the report needs it: namespace, size, title, nothing external, ink."""
+    assert root.tag == SVG + "svg"
+    w, h = float(root.get("width")), float(root.get("height"))
+    assert root.get("viewBox") == f"0 0 {root.get('width')} {root.get('height')}"
+    assert 300 < w <= 1400 and 200 < h < 4000, (w, h)
+    assert root.get("role") == "img"
+    title = root.find(SVG + "title")
+    assert title is not None and title.get("id") == root.get("aria-labelledby") and title.text
+    for e in root.iter():
+        for k, v in e.attrib.items():
+            assert "url(" not in v or re.fullmatch(r"url\(#[\w-]+\)", v), (k, v)
+            assert not k.endswith("href"), k
+    assert drawn(root) >= 20, "a blank figure"
+
+
+def not_blank(png: Path) -> tuple[tuple[int, int], float]:
     """Image size and the fraction of pixels that differ from the most common colour."""
     from PIL import Image
 
-    im = Image.open(io.BytesIO(png) if isinstance(png, bytes) else png).convert("RGB")
+    im = Image.open(png).convert("RGB")
     a = np.asarray(im).reshape(-1, 3).astype(np.int64)
     packed = (a[:, 0] << 16) | (a[:, 1] << 8) | a[:, 2]
     return im.size, 1.0 - np.bincount(packed).max() / len(packed)
+
+
+def big_solution(strips: int, per_strip: int, seed: int = 14) -> Solution:
+    """The tables of a solved-looking block of ``strips`` × ``per_strip`` photos (1:10 000, 23 cm
+    format, base 920 m, strips 1 610 m apart), 8 points and 32 image residuals per photo, full
+    control around the edge and 4 check points: enough for the figures, nothing solved."""
+    rng = np.random.default_rng(seed)
+    photos = [{"photo": f"{s + 1}{k + 1:03d}", "strip": f"s{s + 1}", "E": 500000.0 + 920.0 * k,
+               "N": 4410000.0 + 1610.0 * s, "H": 1530.0, "sigma_E": float(rng.uniform(0.05, 0.2)),
+               "sigma_N": float(rng.uniform(0.05, 0.2))} for s in range(strips) for k in range(per_strip)]
+    n = 8 * len(photos)
+    e = rng.uniform(500000.0, 500000.0 + 920.0 * (per_strip - 1), n)
+    north = rng.uniform(4410000.0, 4410000.0 + 1610.0 * max(strips - 1, 1), n)
+    edge = np.minimum.reduce([e - e.min(), e.max() - e, north - north.min(), north.max() - north])
+    types = np.where(edge < np.quantile(edge, 150 / n), "XYZ", "TIE").astype(object)
+    types[rng.choice(np.flatnonzero(types == "TIE"), 4, replace=False)] = "CHECK"
+    sig = rng.uniform(0.02, 0.5, (n, 3))
+    res = np.where((types != "TIE")[:, None], rng.normal(0.0, 0.02, (n, 3)), np.nan)
+    points = [{"point": str(i + 1), "type": str(types[i]), "E": float(e[i]), "N": float(north[i]), "H": 100.0,
+               "sigma_E": sig[i, 0], "sigma_N": sig[i, 1], "sigma_H": sig[i, 2], "res_E": res[i, 0],
+               "res_N": res[i, 1], "res_H": res[i, 2]} for i in range(n)]
+    m = 32 * len(photos)
+    xy = rng.uniform(-110.0, 110.0, (m, 2))
+    v = rng.normal(0.0, 3.0, (m, 2))
+    w = rng.normal(0.0, 1.0, (m, 2))
+    residuals = [{"photo": photos[i // 32]["photo"], "point": str(i % n + 1), "x_mm": xy[i, 0], "y_mm": xy[i, 1],
+                  "vx_um": v[i, 0], "vy_um": v[i, 1], "w_x": w[i, 0], "w_y": w[i, 1],
+                  "blunder": "flagged" if i % 997 == 0 else ""} for i in range(m)]
+    control = [{"point": p["point"], "w_E": 0.5, "w_N": -0.5, "w_H": 1.0} for p in points if p["type"] == "XYZ"]
+    report = {"project": f"big {strips}x{per_strip}", "method": "bundle", "sigma0": 1.0,
+              "bundle": {"critical_w": 4.9, "control_residuals": control}}
+    return Solution(name="big", method="bundle", crs="LOCAL", crs_wkt="", points=points, photos=photos,
+                    image_residuals=residuals, report=report)
+
+
+def check_stations(root: ET.Element, solution) -> None:
+    """The stations of a map, read back through its tick labels, are the photos to < 1 px."""
+    axes = next(a for a in by_class(root, "g", "axes") if by_class(a, "path", "stations"))
+    scale, offset = axis_map(axes)
+    assert scale[0] == pytest.approx(-scale[1], rel=2e-3)  # equal scales (y down)
+    px = moves(by_class(axes, "path", "stations")[0].get("d"))
+    en = np.array([(p["E"], p["N"]) for p in solution.photos])
+    assert len(px) == len(en)
+    assert np.abs(en * scale + offset - px).max() < 1.0
+    x0, y0, x1, y1 = frame_of(axes)
+    assert ((px[:, 0] > x0) & (px[:, 0] < x1) & (px[:, 1] > y0) & (px[:, 1] < y1)).all()
+
+
+def check_big_figures(sol: Solution, figs: list[ET.Element]) -> None:
+    """Bounded, sampled and aggregated as plots says, and still true where drawn."""
+    assert [f.find(SVG + "title").text.split(":")[0].split(" (")[0].split(",")[0] for f in figs] == [
+        "Point map", "Residuals of control and check points", "Image residuals", "Normalised residuals",
+        "Precision ellipses"]
+    for root in figs:
+        check_figure(root)
+        for g in by_class(root, "g", "labels"):
+            assert 0 < len(list(g)) <= plots.MAX_LABELS
+    check_stations(figs[0], sol)
+    check_stations(figs[4], sol)
+    ties = sum(p["type"] == "TIE" for p in sol.points)
+    k = -(-ties // plots.MAX_DOTS)
+    drawn_ties = len(moves(by_class(figs[0], "path", "ties")[0].get("d")))
+    assert drawn_ties == len(range(0, ties, k)) <= plots.MAX_DOTS
+    assert (f"tie points ({ties}; {drawn_ties} drawn)" if k > 1 else f"tie points ({ties})") in legend_texts(figs[0])
+    ellipses = sum(len(moves(p.get("d"))) for p in by_class(figs[4], "path", "point-ellipses"))
+    assert ellipses == len(range(0, len(sol.points), -(-len(sol.points) // plots.MAX_ELLIPSES))) <= plots.MAX_ELLIPSES
+    assert f"every {-(-len(sol.points) // plots.MAX_ELLIPSES)}th of {len(sol.points)} points" in \
+        figs[4].find(SVG + "title").text
+    panels = by_class(figs[2], "g", "axes")
+    assert len(panels) == plots.WORST_PANELS + 1  # the grid of mean vectors and the worst photos
+    assert f"the mean per cell over all {len(sol.photos)} photos" in figs[2].find(SVG + "title").text
+    bars = by_class(figs[1], "path", "res-E")[0].get("d")
+    assert bars.count("M") == sum(p["type"] != "TIE" for p in sol.points)  # one line per point beyond MAX_BARS
+
+
+def test_a_900_photo_block_report_is_bounded():
+    sol = big_solution(30, 30)
+    text = render(sol)
+    parts = svgs(text)
+    assert sum(len(s.encode()) for s in parts) < 3_000_000
+    check_big_figures(sol, figures(text))
+
+
+@pytest.mark.slow
+def test_a_10000_photo_block_figures_are_bounded():
+    sol = big_solution(100, 100)
+    data = plots.PlotData.of(sol)
+    parts = [f(data) for f in (plots.plot_map, plots.plot_control_residuals, plots.plot_image_residuals,
+                               plots.plot_w_histogram, plots.plot_ellipses)]
+    assert sum(len(s.encode()) for s in parts) < 6_000_000
+    check_big_figures(sol, [ET.fromstring(s) for s in parts])
 
 
 @pytest.fixture(scope="module")
@@ -197,7 +357,7 @@ def test_written_self_contained_and_parses(case):
     for url in doc.urls:
         assert url.startswith(("data:", "#")), url
     assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:)?//""", text, re.I)
-    assert "url(" not in text and "@import" not in text
+    assert not re.search(r"url\((?!#)", text) and "@import" not in text  # url(#id): a figure's own defs
     assert "script" not in doc.tags and "link" not in doc.tags and "iframe" not in doc.tags
     assert "could not be drawn" not in text and "plot not drawn" not in text
     # sections in order, the summary first
@@ -250,14 +410,51 @@ def test_table_cells_are_the_solution_tables(case):
 
 def test_plots_exist_and_are_drawn(case):
     name, solution, out, text, report = case
-    pngs = images(text)
-    assert len(pngs) >= 3
-    assert text.count("data:image/png;base64") == len(pngs)
+    figs = figures(text)
     expected = 3 + (2 if "bundle" in report else 0)  # map, control residuals, image residuals, [w, ellipses]
-    assert len(pngs) == expected
-    for png in pngs:
-        size, ink = not_blank(png)
-        assert size[0] > 300 and size[1] > 200 and ink > 0.01
+    assert len(figs) == expected == text.count("<figure>")
+    assert "data:image" not in text
+    for root in figs:
+        check_figure(root)
+
+
+def test_figure_ids_are_unique_and_resolve(case):
+    name, solution, out, text, report = case
+    ids = re.findall(r'\sid="([^"]+)"', text)
+    assert len(ids) == len(set(ids)), sorted(i for i in ids if ids.count(i) > 1)
+    refs = re.findall(r"url\(#([\w-]+)\)", text)
+    assert refs and set(refs) <= set(ids)
+    for root in figures(text):  # each figure refers to its own definitions only
+        own = {e.get("id") for e in root.iter() if e.get("id")}
+        assert set(re.findall(r"url\(#([\w-]+)\)", ET.tostring(root, encoding="unicode"))) <= own
+
+
+def test_stations_are_drawn_at_the_photos(case):
+    """The camera stations of the point map, read back through the figure's own tick labels,
+    are the photos' E, N to within a pixel; the map has one scale in E and N."""
+    name, solution, out, text, report = case
+    root = figures(text)[0]
+    check_stations(root, solution)
+    axes = next(a for a in by_class(root, "g", "axes") if by_class(a, "path", "stations"))
+    scale, offset = axis_map(axes)
+    for typ in ("XYZ", "CHECK"):  # control and check points likewise
+        pts = np.array([(p["E"], p["N"]) for p in solution.points if p["type"] == typ])
+        got = moves(by_class(axes, "path", f"points-{typ}")[0].get("d"))
+        assert len(got) == len(pts) and np.abs(pts * scale + offset - got).max() < 1.0
+
+
+def test_legends_count_what_the_tables_hold(case):
+    name, solution, out, text, report = case
+    figs = figures(text)
+    types = [p["type"] for p in solution.points]
+    want = {f"tie points ({types.count('TIE')})", f"control XYZ ({types.count('XYZ')})",
+            f"check points ({types.count('CHECK')})", f"camera stations ({len(solution.photos)})"}
+    assert want <= set(legend_texts(figs[0]))
+    if "bundle" in report:
+        w = [r[c] for r in solution.image_residuals for c in ("w_x", "w_y") if math.isfinite(r[c])]
+        hist = next(f for f in figs if f.find(SVG + "title").text.startswith("Normalised residuals"))
+        assert f"image x, y ({len(w)})" in legend_texts(hist)
+        assert want <= set(legend_texts(figs[-1]))  # the precision ellipses
 
 
 def test_blunders_flagged_at_the_top(case):
@@ -334,24 +531,33 @@ def test_user_strings_are_escaped(tmp_path, sample):
     check_tables(doc, sol)
 
 
-def test_no_pyplot_and_works_without_matplotlib(tmp_path):
+def test_rendering_imports_no_matplotlib(tmp_path):
     code = (
-        "import sys, json\n"
+        "import sys\n"
+        "before = set(sys.modules)  # a site .pth may load the mpl_toolkits namespace at start-up\n"
+        "sys.modules['matplotlib'] = None  # an import of it would fail\n"
         "from aerotri_core import run\n"
         "from aerotri_core.report.html import render\n"
         f"sol = run({str(SAMPLE)!r}, method='bundle')\n"
         "text = render(sol)\n"
-        "assert 'matplotlib.pyplot' not in sys.modules\n"
-        "assert text.count('data:image/png;base64') == 5\n"
-        "for m in [k for k in sys.modules if k.startswith(('matplotlib', 'mpl_toolkits'))]:\n"
-        "    del sys.modules[m]\n"
-        "sys.modules['matplotlib'] = None\n"
-        "text = render(sol)\n"
-        "assert 'data:image/png' not in text and 'matplotlib is not available' in text\n"
+        "loaded = [k for k, v in sys.modules.items() if k.startswith(('matplotlib', 'mpl_toolkits')) and v\n"
+        "          and k not in before]\n"
+        "assert not loaded, loaded\n"
+        "assert text.count('<svg') == 5 and 'could not be drawn' not in text\n"
         "assert 'data-key=\"sigma0\"' in text\n"
     )
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_a_failing_plot_leaves_a_note(sample, monkeypatch):
+    def broken(data):
+        raise ValueError("no ink")
+
+    monkeypatch.setattr(plots, "plot_w_histogram", broken)
+    text = render(sample["bundle"])
+    assert "Normalised residuals: plot could not be drawn (ValueError: no ink)." in text
+    assert len(svgs(text)) == 4 and 'data-key="sigma0"' in text
 
 
 def find_chromium() -> str | None:

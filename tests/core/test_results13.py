@@ -264,11 +264,13 @@ def test_residual_vectors_of_the_sample_lie_on_their_footprints(sample_solution,
 # --- the colour scheme -----------------------------------------------------------------
 def test_report_reads_the_one_colour_scheme():
     from aerotri_core.report import plots as html
+    from aerotri_core.report.svg import MARKERS
 
     for typ in ("XYZ", "XY", "Z", "CHECK"):
         style = colours.POINT_STYLES[typ]
         assert html._CONTROL_STYLE[typ]["facecolor"] == style.fill
         assert html._CONTROL_STYLE[typ]["edgecolor"] == style.edge
-        assert html._CONTROL_STYLE[typ]["marker"] == colours.MPL_MARKERS[style.marker]
+        assert html._CONTROL_STYLE[typ]["marker"] == style.marker
+        assert style.marker in MARKERS
     assert set(colours.POINT_ORDER) == set(colours.POINT_STYLES)
     assert colours.rgb("#1565c0") == (21, 101, 192)

@@ -10,8 +10,10 @@ import csv
 import dataclasses
 import json
 import math
+import re
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -309,4 +311,26 @@ def test_the_html_report_shows_the_estimated_camera(camcal_selfcal):
     assert "estimated (self-calibration)" in section
     assert 'data-key="cameras.0.parameters.0.sigma"' in section
     assert 'data-key="cameras.0.correlations.matrix.4.5"' in section  # k2 ~ k3
-    assert "Radial distortion of camera default" in section and "data:image/png;base64," in section
+    assert "Radial distortion of camera default" in section
+    figs = re.findall(r"<svg\b.*?</svg>", section, re.S)
+    assert len(figs) == 1
+    svg = ET.fromstring(figs[0])
+    ns = "{http://www.w3.org/2000/svg}"
+    assert svg.find(ns + "title").text == "Radial distortion of camera default"
+
+    def of_class(tag: str, cls: str) -> ET.Element:
+        return next(e for e in svg.iter(ns + tag) if e.get("class") == cls)
+
+    def px_per_value(axis: int, cls: str) -> np.ndarray:  # pixel = a · value + b, from the labelled ticks
+        marks = [float(m[axis]) for m in re.findall(r"M(-?[\d.]+) (-?[\d.]+)", of_class("path", f"{cls}s").get("d"))]
+        values = [float(t.text.replace("\u2212", "-")) for t in of_class("g", f"{cls}labels").iter(ns + "text")]
+        return np.polyfit(values, marks, 1)
+
+    # the curve, read back through the figure's tick labels, is report.json's dr(r)
+    dist = json.loads((camcal_selfcal / "report.json").read_text())["cameras"][0]["distortion"]
+    curve = np.array(re.findall(r"[ML](-?[\d.]+) (-?[\d.]+)", of_class("path", "distortion").get("d")), float)
+    assert len(curve) == len(dist["radius_mm"])
+    x, y = px_per_value(0, "xtick"), px_per_value(1, "ytick")
+    assert np.abs(np.polyval(x, dist["radius_mm"]) - curve[:, 0]).max() < 0.5
+    assert np.abs(np.polyval(y, dist["dr_um"]) - curve[:, 1]).max() < 0.5
+    assert of_class("path", "band-2sigma") is not None and of_class("path", "band-1sigma") is not None
