@@ -228,10 +228,6 @@ class Figure:
         """Text with its baseline at (x, y) px; ``rotate`` in degrees, clockwise, about (x, y)."""
         self.items.append(_text(x, y, text, size_px, anchor, colour, rotate, weight, cls))
 
-    def add(self, element: str) -> None:
-        """Raw SVG markup (already escaped)."""
-        self.items.append(element)
-
     def legend_row(self, entries: Sequence[LegendEntry], centre_x: float, top_y: float, size_px: float = 11.0,
                    max_width_px: float | None = None) -> float:
         """A frameless legend of centred rows starting at ``top_y``; its height (px)."""

@@ -272,14 +272,14 @@ def big_solution(strips: int, per_strip: int, seed: int = 14) -> Solution:
 
 
 def check_stations(root: ET.Element, solution) -> None:
-    """The stations of a map, read back through its tick labels, are the photos to < 1 px."""
+    """The stations of a map, read back through its tick labels, are the photos to < 0.25 px."""
     axes = next(a for a in by_class(root, "g", "axes") if by_class(a, "path", "stations"))
     scale, offset = axis_map(axes)
     assert scale[0] == pytest.approx(-scale[1], rel=2e-3)  # equal scales (y down)
     px = moves(by_class(axes, "path", "stations")[0].get("d"))
     en = np.array([(p["E"], p["N"]) for p in solution.photos])
     assert len(px) == len(en)
-    assert np.abs(en * scale + offset - px).max() < 1.0
+    assert np.abs(en * scale + offset - px).max() < 0.25  # rounding to 0.1 px, ticks fitted
     x0, y0, x1, y1 = frame_of(axes)
     assert ((px[:, 0] > x0) & (px[:, 0] < x1) & (px[:, 1] > y0) & (px[:, 1] < y1)).all()
 
@@ -431,7 +431,7 @@ def test_figure_ids_are_unique_and_resolve(case):
 
 def test_stations_are_drawn_at_the_photos(case):
     """The camera stations of the point map, read back through the figure's own tick labels,
-    are the photos' E, N to within a pixel; the map has one scale in E and N."""
+    are the photos' E, N to a quarter of a pixel; the map has one scale in E and N."""
     name, solution, out, text, report = case
     root = figures(text)[0]
     check_stations(root, solution)
@@ -440,7 +440,7 @@ def test_stations_are_drawn_at_the_photos(case):
     for typ in ("XYZ", "CHECK"):  # control and check points likewise
         pts = np.array([(p["E"], p["N"]) for p in solution.points if p["type"] == typ])
         got = moves(by_class(axes, "path", f"points-{typ}")[0].get("d"))
-        assert len(got) == len(pts) and np.abs(pts * scale + offset - got).max() < 1.0
+        assert len(got) == len(pts) and np.abs(pts * scale + offset - got).max() < 0.25
 
 
 def test_legends_count_what_the_tables_hold(case):

@@ -331,6 +331,6 @@ def test_the_html_report_shows_the_estimated_camera(camcal_selfcal):
     curve = np.array(re.findall(r"[ML](-?[\d.]+) (-?[\d.]+)", of_class("path", "distortion").get("d")), float)
     assert len(curve) == len(dist["radius_mm"])
     x, y = px_per_value(0, "xtick"), px_per_value(1, "ytick")
-    assert np.abs(np.polyval(x, dist["radius_mm"]) - curve[:, 0]).max() < 0.5
-    assert np.abs(np.polyval(y, dist["dr_um"]) - curve[:, 1]).max() < 0.5
+    assert np.abs(np.polyval(x, dist["radius_mm"]) - curve[:, 0]).max() < 0.25
+    assert np.abs(np.polyval(y, dist["dr_um"]) - curve[:, 1]).max() < 0.25
     assert of_class("path", "band-2sigma") is not None and of_class("path", "band-1sigma") is not None
