@@ -79,8 +79,10 @@ def strip(spec: dict) -> dict:
                 timers[key] += time.perf_counter() - t
         return wrapper
 
-    relative.orient = timed(relative.orient, "relative_orientation")  # strip.py calls relative.orient
-    strip_mod.midpoints = timed(strip_mod.midpoints, "model_coordinates")
+    # cantilever.assemble_strips calls relative.orient_models (the k-th models of all strips at once)
+    # and intersect_rays (eqs. 11-15, every model's rays at once)
+    relative.orient_models = timed(relative.orient_models, "relative_orientation")
+    strip_mod.intersect_rays = timed(strip_mod.intersect_rays, "model_coordinates")
     peak = Peak()
     runs = []
     for _ in range(spec.get("repeat", 1)):

@@ -16,7 +16,7 @@ from scipy.interpolate import CubicSpline
 
 from ..errors import InputError
 from ..geometry.crs import is_local
-from ..project import IO_MODELS, Camera, CameraKind, Project
+from ..project import IO_MODELS, Camera, CameraKind, Project, Strip
 
 TOLERANCE_MM = 1e-10
 MAX_FIXED_POINT = 50
@@ -185,30 +185,51 @@ def refraction_k(flying_height_m: float, ground_height_m: float) -> float:
 
 def _invert_radial(xy_obs: np.ndarray, dr_of_r) -> np.ndarray:
     """Ideal xy from observed xy where r_obs = r + dr(r), by fixed-point iteration."""
+    return _invert_radial_per_photo(xy_obs, lambda r, rows: dr_of_r(r), np.zeros(len(xy_obs), dtype=int))
+
+
+def _invert_radial_per_photo(xy_obs: np.ndarray, dr_of_r_rows, photo: np.ndarray) -> np.ndarray:
+    """``_invert_radial`` of the rows of many photos at once, each photo iterated until its own rows
+    converge; ``dr_of_r_rows(r, rows)`` is dr at the radii r of ``rows``; ``photo`` (n,) sorted."""
     r_obs = np.hypot(xy_obs[:, 0], xy_obs[:, 1])
-    r = r_obs.copy()
-    for _ in range(MAX_FIXED_POINT):
-        r_new = r_obs - dr_of_r(r)
-        done = np.abs(r_new - r).max(initial=0.0) < TOLERANCE_MM
-        r = r_new
-        if done:
-            break
+    r = _fixed_point_per_photo(r_obs, lambda r_now, rows: r_obs[rows] - dr_of_r_rows(r_now, rows), photo)
     scale = np.divide(r, r_obs, out=np.ones_like(r), where=r_obs > 0)
     return xy_obs * scale[:, None]
 
 
-def _invert_lens(camera: Camera, xy_obs: np.ndarray) -> np.ndarray:
-    """Remove radial distortion and decentering: solve xy + d(xy) = xy_obs."""
-    xy = xy_obs.copy()
-    for _ in range(MAX_FIXED_POINT):
+def _invert_lens(camera: Camera, xy_obs: np.ndarray, photo: np.ndarray | None = None) -> np.ndarray:
+    """Remove radial distortion and decentering: solve xy + d(xy) = xy_obs.
+
+    :param photo: (n,) sorted photo index of each row: each photo is iterated until its own
+        rows converge (as if refined alone); None: the rows of one photo.
+    """
+    def update(xy: np.ndarray, rows: np.ndarray) -> np.ndarray:
         r = np.hypot(xy[:, 0], xy[:, 1])
         radial = np.divide(radial_distortion_mm(camera, r), r, out=np.zeros_like(r), where=r > 0)
-        new = xy_obs - xy * radial[:, None] - decentering_mm(camera, xy)
-        done = np.abs(new - xy).max(initial=0.0) < TOLERANCE_MM
-        xy = new
-        if done:
+        return xy_obs[rows] - xy * radial[:, None] - decentering_mm(camera, xy)
+
+    return _fixed_point_per_photo(xy_obs, update, np.zeros(len(xy_obs), dtype=int) if photo is None else photo)
+
+
+def _fixed_point_per_photo(x0: np.ndarray, update, photo: np.ndarray) -> np.ndarray:
+    """x ← update(x[rows], rows) until no value of a photo's rows changes by ``TOLERANCE_MM`` or more,
+    photo by photo (at most ``MAX_FIXED_POINT`` times): the photos' own iterations, run together."""
+    x = x0.copy()
+    rows = np.arange(len(x))
+    for _ in range(MAX_FIXED_POINT):
+        if not rows.size:
             break
-    return xy
+        new = update(x[rows], rows)
+        change = np.abs(new - x[rows]).reshape(len(rows), -1).max(axis=1)
+        x[rows] = new
+        p = photo[rows]
+        starts = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
+        done = np.maximum.reduceat(change, starts) < TOLERANCE_MM  # NaN: not done
+        if done.all():
+            break
+        if done.any():
+            rows = rows[~np.repeat(done, np.diff(np.r_[starts, len(rows)]))]
+    return x
 
 
 # ---------------------------------------------------------------------------------------
@@ -235,7 +256,10 @@ def photo_mm_from_measured(project: Project, photo: str, xy: np.ndarray,
 
 def measurement_unit_mm(project: Project, photo: str, io: InteriorOrientation | None) -> float:
     """Size of one measurement unit in photo mm (for sigmas given in that unit)."""
-    cam = project.camera_of(photo)
+    return _unit_mm(project.camera_of(photo), photo, io)
+
+
+def _unit_mm(cam: Camera, photo: str, io: InteriorOrientation | None) -> float:
     if cam.kind == CameraKind.FILM:
         return film_io(io, photo).unit_mm()
     if cam.kind == CameraKind.DIGITAL:
@@ -253,6 +277,17 @@ def refine(project: Project) -> Refined:
         return _refine(project)
 
 
+@dataclass
+class _PhotoRows:
+    """One photo to refine: its rows of the image points, camera, strip and interior orientation."""
+
+    photo: str
+    rows: np.ndarray
+    camera: Camera
+    strip: Strip
+    io: InteriorOrientation | None
+
+
 def _refine(project: Project) -> Refined:
     ip = project.image_points
     xy_out = np.full_like(ip.xy, np.nan)
@@ -260,8 +295,54 @@ def _refine(project: Project) -> Refined:
     interior: list[InteriorOrientation] = []
     sizes = {"interior_orientation": 0.0, "principal_point": 0.0, "lens_distortion": 0.0,
              "earth_curvature": 0.0, "refraction": 0.0}
+    photos, misfits = _photos_to_refine(project, interior)
+    if photos:
+        # every photo's rows, photo after photo (photo ids sorted); each correction over all rows at once
+        rows = np.concatenate([p.rows for p in photos])
+        photo = np.repeat(np.arange(len(photos)), np.array([len(p.rows) for p in photos]))
+        xy = _photo_mm(project, photos, rows, photo)
+        _check_format_and_strips(project, photos, rows, photo, xy)
+        sizes["interior_orientation"] = max([p.io.rms_um for p in photos if p.io is not None], default=0.0)  # film
+        sizes["principal_point"] = max(float(np.hypot(*cam.principal_point_mm)) * 1000
+                                       for cam in {p.camera.name: p.camera for p in photos}.values())
+        xy = xy - np.array([p.camera.principal_point_mm for p in photos])[photo]  # principal point
+        ideal = np.empty_like(xy)
+        for cam, sel in _rows_by_camera(photos, photo):  # lens distortion (radial table/coefficients, decentering)
+            ideal[sel] = _invert_lens(cam, xy[sel], photo[sel])
+        sizes["lens_distortion"] = max(sizes["lens_distortion"], _max_shift_um(xy, ideal))
+        f = np.array([p.camera.focal_length_mm for p in photos])[photo]
+        fly = np.array([p.strip.flying_height_m for p in photos])[photo]
+        gnd = np.array([p.strip.ground_height_m for p in photos])[photo]
+        if is_local(project.crs) and project.options.earth_curvature:
+            # earth curvature, classical image correction: dr = −r³ (H − h) / (2 R f²)
+            c = (fly - gnd) / (2 * EARTH_RADIUS_M * f * f)
+            new = _invert_radial_per_photo(ideal, lambda r, at: -c[at] * r**3, photo)
+            sizes["earth_curvature"] = max(sizes["earth_curvature"], _max_shift_um(ideal, new))
+            ideal = new
+        if project.options.refraction:
+            k = np.array([refraction_k(p.strip.flying_height_m, p.strip.ground_height_m) for p in photos])[photo]
+            new = _invert_radial_per_photo(ideal, lambda r, at: k[at] * (r + r**3 / (f[at] * f[at])),
+                                           photo)  # dr = K (r + r³/f²)
+            sizes["refraction"] = max(sizes["refraction"], _max_shift_um(ideal, new))
+            ideal = new
+        xy_out[rows] = ideal
+        unit = np.array([_unit_mm(p.camera, p.photo, p.io) for p in photos])[photo]
+        given = ip.sigma[rows]
+        sigma_out[rows] = np.where(np.isnan(given), project.weights.image_um / 1000.0, given * unit)
+    if misfits:
+        raise InputError(interior_gate_message(misfits, project.options.interior_tolerance_um))
+    refined = Refined(xy_mm=xy_out, sigma_mm=sigma_out, interior=interior, corrections_um=sizes)
+    check_finite(project, refined)
+    return refined
+
+
+def _photos_to_refine(project: Project, interior: list[InteriorOrientation]) -> tuple[list[_PhotoRows], list[str]]:
+    """The photos of the strips in photo-id order, each film photo with its interior orientation
+    (appended to ``interior``); film photos whose fiducial marks do not fit are left out, and
+    their messages returned."""
+    ip = project.image_points
     strip_of = {p: s for s in project.strips for p in s.photos}
-    local = is_local(project.crs)
+    photos: list[_PhotoRows] = []
     misfits: list[str] = []
     order = np.argsort(ip.photo, kind="stable")
     bounds = np.flatnonzero(np.r_[True, ip.photo[order][1:] != ip.photo[order][:-1], True])
@@ -285,47 +366,67 @@ def _refine(project: Project) -> Refined:
             if misfit is not None:
                 misfits.append(misfit)
                 continue
-        xy = photo_mm_from_measured(project, photo, ip.xy[rows], io)
-        _check_inside_format(project, photo, rows, xy, cam)
-        if io is not None:  # film
-            sizes["interior_orientation"] = max(sizes["interior_orientation"], io.rms_um)
-        xy = xy - cam.principal_point_mm  # principal point
-        sizes["principal_point"] = max(sizes["principal_point"], float(np.hypot(*cam.principal_point_mm)) * 1000)
-        ideal = _invert_lens(cam, xy)  # lens distortion (radial table/coefficients, decentering)
-        sizes["lens_distortion"] = max(sizes["lens_distortion"], _max_shift_um(xy, ideal))
-        strip = strip_of[photo]
-        f = cam.focal_length_mm
-        if local and project.options.earth_curvature:
-            # earth curvature, classical image correction: dr = −r³ (H − h) / (2 R f²)
-            c = (strip.flying_height_m - strip.ground_height_m) / (2 * EARTH_RADIUS_M * f * f)
-            new = _invert_radial(ideal, lambda r, c=c: -c * r**3)
-            sizes["earth_curvature"] = max(sizes["earth_curvature"], _max_shift_um(ideal, new))
-            ideal = new
-        if project.options.refraction:
+        photos.append(_PhotoRows(photo, rows, cam, strip_of[photo], io))
+    return photos, misfits
+
+
+def _rows_by_camera(photos: list[_PhotoRows], photo: np.ndarray):
+    """(camera, row mask) for each camera of ``photos`` (rows as indexed by ``photo``)."""
+    names = np.array([p.camera.name for p in photos])
+    for name in dict.fromkeys(names.tolist()):
+        cam = next(p.camera for p in photos if p.camera.name == name)
+        yield cam, (names == name)[photo]
+
+
+def _photo_mm(project: Project, photos: list[_PhotoRows], rows: np.ndarray, photo: np.ndarray) -> np.ndarray:
+    """``photo_mm_from_measured`` of every row: per film photo its interior orientation, per digital
+    camera its pixel grid over all its rows."""
+    ip = project.image_points
+    xy = ip.xy[rows].astype(float, copy=True)
+    for cam, sel in _rows_by_camera(photos, photo):
+        if cam.kind == CameraKind.DIGITAL:
+            w, h = cam.image_size_px
+            s = cam.pixel_size_mm
+            xy[sel] = np.column_stack([(xy[sel, 0] - w / 2) * s, (h / 2 - xy[sel, 1]) * s])
+        elif cam.kind == CameraKind.FILM:
+            for j in np.unique(photo[sel]).tolist():
+                at = photo == j
+                xy[at] = film_io(photos[j].io, photos[j].photo).apply(xy[at])
+    return xy
+
+
+def _check_format_and_strips(project: Project, photos: list[_PhotoRows], rows: np.ndarray, photo: np.ndarray,
+                             xy_mm: np.ndarray) -> None:
+    """The error a photo-by-photo refinement raises first: at the first photo with a point outside
+    it (``_check_inside_format``) or, with refraction, in a strip flown below its ground height."""
+    half = np.array([_format_half_mm(p.camera) for p in photos])[photo]
+    outside = ~(np.abs(xy_mm) <= half[:, None]).all(axis=1)
+    first_outside = int(photo[np.argmax(outside)]) if outside.any() else len(photos)
+    first_low, low_error = len(photos), None
+    if project.options.refraction:
+        for j, p in enumerate(photos):
             try:
-                k = refraction_k(strip.flying_height_m, strip.ground_height_m)
+                refraction_k(p.strip.flying_height_m, p.strip.ground_height_m)
             except InputError as exc:
-                raise InputError(f"strip {strip.name!r}: {exc}") from None
-            new = _invert_radial(ideal, lambda r, k=k, f=f: k * (r + r**3 / (f * f)))  # dr = K (r + r³/f²)
-            sizes["refraction"] = max(sizes["refraction"], _max_shift_um(ideal, new))
-            ideal = new
-        xy_out[rows] = ideal
-        unit = measurement_unit_mm(project, photo, io)
-        given = ip.sigma[rows]
-        sigma_out[rows] = np.where(np.isnan(given), project.weights.image_um / 1000.0, given * unit)
-    if misfits:
-        raise InputError(interior_gate_message(misfits, project.options.interior_tolerance_um))
-    refined = Refined(xy_mm=xy_out, sigma_mm=sigma_out, interior=interior, corrections_um=sizes)
-    check_finite(project, refined)
-    return refined
+                first_low, low_error = j, exc
+                break
+    if first_outside < len(photos) and first_outside <= first_low:
+        at = photo == first_outside
+        _check_inside_format(project, photos[first_outside].photo, rows[at], xy_mm[at], photos[first_outside].camera)
+    if low_error is not None:
+        raise InputError(f"strip {photos[first_low].strip.name!r}: {low_error}") from None
+
+
+def _format_half_mm(cam: Camera) -> float:
+    """Half the size (mm) of the square within which a camera's refined points must lie."""
+    if cam.kind == CameraKind.FILM:
+        return max(np.abs(np.array(list(cam.fiducials_mm.values()))).max() * 1.25, 10.0)
+    return 2.0 * cam.focal_length_mm + 150.0
 
 
 def _check_inside_format(project: Project, photo: str, rows: np.ndarray, xy_mm: np.ndarray, cam: Camera) -> None:
     """After interior orientation every point must lie on the photo (or near it)."""
-    if cam.kind == CameraKind.FILM:
-        half = max(np.abs(np.array(list(cam.fiducials_mm.values()))).max() * 1.25, 10.0)
-    else:
-        half = 2.0 * cam.focal_length_mm + 150.0
+    half = _format_half_mm(cam)
     bad = ~(np.abs(xy_mm) <= half).all(axis=1)
     if bad.any():
         k = np.flatnonzero(bad)[0]

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..bundle.initial import refine_resection
 from ..elassal import absolute, polynomial
-from ..elassal.cantilever import PhotoObs, StripSolution, assemble
+from ..elassal.cantilever import PhotoObs, StripObs, StripSolution, assemble_strips
 from ..errors import InputError, SolutionError
 from ..geometry import rotation
 from ..geometry.frames import LocalFrame
@@ -76,61 +77,88 @@ def photo_observations(project: Project, refined: Refined, photos: list[str]) ->
 
 
 def form_strips(project: Project, refined: Refined, prog: Progress) -> list[StripSolution]:
-    strips = []
+    """Steps 3–5 for every strip: relative orientation, model coordinates, assembly (all strips together)."""
+    todo: list[StripObs] = []
+    height_error = None
     for s in project.strips:
-        obs = photo_observations(project, refined, s.photos)
         height = s.flying_height_m - s.ground_height_m
-        if height <= 0:
-            raise InputError(f"strip {s.name!r}: flying_height_m must be above ground_height_m")
-        strips.append(assemble(s.name, obs, height, cancel=prog.cancel_cb,
-                               progress=lambda f, m: prog.report(f, m)))
+        if height <= 0:  # raised after the strips before it are formed, as strip by strip
+            height_error = InputError(f"strip {s.name!r}: flying_height_m must be above ground_height_m")
+            break
+        todo.append(StripObs(s.name, photo_observations(project, refined, s.photos), height))
+    strips = assemble_strips(todo, cancel=prog.cancel_cb, progress=prog.report)
+    if height_error is not None:
+        raise height_error
     return strips
+
+
+@dataclass
+class PlacedPoints:
+    """The points of the strips oriented so far, in the local frame: per point the sum and the
+    number of its strips' determinations (their mean is its position, and a tie for the others)."""
+
+    ids: np.ndarray  # (U,) every point of every strip, sorted
+    sum_xyz: np.ndarray  # (U, 3) m
+    count: np.ndarray  # (U,) strips oriented so far that have the point
+
+    @classmethod
+    def of(cls, strips: list[StripSolution]) -> PlacedPoints:
+        ids = np.unique(np.concatenate([st.point_ids for st in strips])) if strips else np.zeros(0, dtype=str)
+        return cls(ids, np.zeros((len(ids), 3)), np.zeros(len(ids), dtype=int))
+
+    def codes(self, point_ids: np.ndarray) -> np.ndarray:
+        return np.searchsorted(self.ids, point_ids)
+
+    def add(self, codes: np.ndarray, xyz: np.ndarray) -> None:
+        """One strip's points (each once) placed at ``xyz``."""
+        self.sum_xyz[codes] += xyz
+        self.count[codes] += 1
+
+    def mean(self, codes: np.ndarray) -> np.ndarray:
+        return self.sum_xyz[codes] / self.count[codes][:, None]
 
 
 def orient_strips(project: Project, strips: list[StripSolution], control: ControlLocal
                   ) -> tuple[Ground, AbsoluteSummary]:
     """Absolute orientation of every strip; strips short of control are tied to oriented neighbours."""
+    placed = PlacedPoints.of(strips)
+    codes = [placed.codes(st.point_ids) for st in strips]
     cidx = control.index()
-    placed: dict[str, list[np.ndarray]] = {}
+    control_of = np.array([cidx.get(p, -1) for p in placed.ids.tolist()], dtype=int)  # (U,) row in control, or −1
+    is_control = control_of >= 0
+    is_control[is_control] = control.used[control_of[is_control]]
     per_strip: dict[str, StripOrientation] = {}
     transforms: dict[str, absolute.Similarity] = {}
-    pending = list(strips)
+    pending = list(range(len(strips)))
     while pending:
         progress_made = False
-        for st in list(pending):
-            ids, strip_xyz, ground_xyz, sigma, kinds = [], [], [], [], []
-            for i, pid in enumerate(st.point_ids.tolist()):
-                k = cidx.get(pid)
-                if k is not None and control.used[k]:
-                    ids.append(pid)
-                    strip_xyz.append(st.points[i])
-                    ground_xyz.append(control.xyz[k])
-                    sigma.append(control.sigma[k])
-                    kinds.append("control")
-                elif pid in placed:  # a tie point with a strip already oriented
-                    ids.append(pid)
-                    strip_xyz.append(st.points[i])
-                    ground_xyz.append(np.mean(placed[pid], axis=0))
-                    sigma.append(np.array([0.05, 0.05, 0.05]))
-                    kinds.append("tie")
+        for i in list(pending):
+            st, code = strips[i], codes[i]
+            ctrl = is_control[code]
+            tie = ~ctrl & (placed.count[code] > 0)  # a tie point with a strip already oriented
+            sel = np.flatnonzero(ctrl | tie)
+            ctrl, tie = ctrl[sel], tie[sel]
+            ground_xyz = np.empty((len(sel), 3))
+            sigma = np.empty((len(sel), 3))
+            k = control_of[code[sel[ctrl]]]
+            ground_xyz[ctrl], sigma[ctrl] = control.xyz[k], control.sigma[k]
+            ground_xyz[tie], sigma[tie] = placed.mean(code[sel[tie]]), 0.05
             label = f"strip {st.name!r}"
             try:
-                if not ids:
+                if not len(sel):
                     raise SolutionError(f"{label}: no control point is measured in this strip")
-                ao = absolute.orient(np.array(strip_xyz), np.array(ground_xyz), np.array(sigma), label=label)
+                ao = absolute.orient(st.points[sel], ground_xyz, sigma, label=label)
             except SolutionError:
                 if len(pending) == 1 and not progress_made:
                     raise
                 continue
             transforms[st.name] = ao.transform
-            local_pts = ao.transform.apply(st.points)
-            for pid, xyz in zip(st.point_ids.tolist(), local_pts):
-                placed.setdefault(pid, []).append(xyz)
-            w = 1.0 / np.where(np.isfinite(ao.residual_m), np.array(sigma), np.inf) ** 2
+            placed.add(code, ao.transform.apply(st.points))
+            w = 1.0 / np.where(np.isfinite(ao.residual_m), sigma, np.inf) ** 2
             vpv = float(np.nansum(w * np.nan_to_num(ao.residual_m) ** 2))
             per_strip[st.name] = StripOrientation(
                 strip=st.name, n_points=ao.n_points, n_observations=ao.n_observations,
-                tie_points_used=int(sum(k == "tie" for k in kinds)),
+                tie_points_used=int(tie.sum()),
                 mse_m=ao.mse_m, scale=ao.transform.scale,
                 omega_deg=math.degrees(ao.transform.angles_rad[0]),
                 phi_deg=math.degrees(ao.transform.angles_rad[1]),
@@ -138,10 +166,10 @@ def orient_strips(project: Project, strips: list[StripSolution], control: Contro
                 shift_m=ao.transform.shift.tolist(), iterations=ao.transform.iterations,
                 vpv=vpv, redundancy=ao.n_observations - 7,
             )
-            pending.remove(st)
+            pending.remove(i)
             progress_made = True
         if pending and not progress_made:
-            names = ", ".join(s.name for s in pending)
+            names = ", ".join(strips[i].name for i in pending)
             raise SolutionError(f"strip(s) {names}: too little control and no tie points to oriented strips")
     ground = merge_strips(strips, transforms, placed)
     ground.transforms = transforms
@@ -179,21 +207,21 @@ def _combined_mse(per_strip: dict[str, StripOrientation]) -> float:
     return math.sqrt(num / den) if den > 0 else float("nan")
 
 
-def merge_strips(strips, transforms, placed) -> Ground:
+def merge_strips(strips: list[StripSolution], transforms: dict[str, absolute.Similarity],
+                 placed: PlacedPoints) -> Ground:
+    """The oriented strips as one Ground: cameras strip after strip, each point the mean of its strips'."""
     photo_ids, photo_strip, centres, rots = [], [], [], []
-    counts: dict[str, int] = {}
+    n_photos = np.zeros(len(placed.ids), dtype=int)
     for st in strips:
         tr = transforms[st.name]
         photo_ids += st.photos
         photo_strip += [st.name] * len(st.photos)
         centres.append(tr.apply(st.centres))
-        rots.append(np.array([tr.rotate(r) for r in st.rotations]))
-        for pid, n in zip(st.point_ids.tolist(), st.n_photos.tolist()):
-            counts[pid] = counts.get(pid, 0) + n
-    ids = np.array(sorted(placed), dtype=str)
-    pts = np.array([np.mean(placed[p], axis=0) for p in ids.tolist()])
-    return Ground(photo_ids, photo_strip, np.vstack(centres), np.vstack(rots), ids, pts,
-                  np.array([counts[p] for p in ids.tolist()]))
+        rots.append(st.rotations @ tr.a)  # R_image_from_local = R_image_from_strip · A (Similarity.rotate)
+        np.add.at(n_photos, placed.codes(st.point_ids), st.n_photos)
+    codes = np.flatnonzero(placed.count > 0)
+    return Ground(photo_ids, photo_strip, np.vstack(centres), np.vstack(rots), placed.ids[codes], placed.mean(codes),
+                  n_photos[codes])
 
 
 def check_rms_per_strip(strips: list[StripSolution], ground: Ground, control: ControlLocal) -> dict[str, dict]:
