@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..errors import InputError
 from ..geometry.crs import is_local
@@ -155,8 +154,10 @@ def radial_distortion_mm(camera: Camera, r_mm: np.ndarray) -> np.ndarray:
     return np.zeros_like(r_mm)
 
 
-def _table_spline(camera: Camera) -> CubicSpline:
+def _table_spline(camera: Camera):
     """The calibration table interpolated smoothly: a natural cubic spline through (0, 0)."""
+    from scipy.interpolate import CubicSpline  # only for calibration tables (~80 ms to import)
+
     r, dr = camera.radial_radius_mm, camera.radial_dr_um
     assert r is not None and dr is not None  # only called for a camera with its table (read_project: both)
     if r[0] > 0:

@@ -21,14 +21,30 @@ cameras, strips and scans before there are measurements). Images are read only t
 
 from __future__ import annotations
 
-from .fiducials import FiducialRequest, FiducialResult, MarkResult, PhotoFiducials, measure_fiducials
-from .predict import Prediction, PredictRequest, PredictResult, predict_point, refine_on
-from .templates import Template, builtin_template, template_from_image, template_from_scan
-from .ties import TiePoint, TieRequest, TieResult, match_tie_points
-
 __all__ = [
     "FiducialRequest", "FiducialResult", "MarkResult", "PhotoFiducials", "measure_fiducials",
     "TieRequest", "TieResult", "TiePoint", "match_tie_points",
     "PredictRequest", "PredictResult", "Prediction", "predict_point", "refine_on",
     "Template", "builtin_template", "template_from_image", "template_from_scan",
 ]
+
+# where each public name lives; imported on first use (PEP 562), so that importing one building
+# block (the command line's parser reads ``templates``) does not load the matching (scipy.signal…)
+_WHERE = {
+    "fiducials": ["FiducialRequest", "FiducialResult", "MarkResult", "PhotoFiducials", "measure_fiducials"],
+    "predict": ["Prediction", "PredictRequest", "PredictResult", "predict_point", "refine_on"],
+    "templates": ["Template", "builtin_template", "template_from_image", "template_from_scan"],
+    "ties": ["TiePoint", "TieRequest", "TieResult", "match_tie_points"],
+}
+_MODULE_OF = {name: module for module, names in _WHERE.items() for name in names}
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from importlib import import_module
+
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value

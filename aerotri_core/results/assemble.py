@@ -163,10 +163,11 @@ def format_corners_mm(project, photo: str, refined) -> np.ndarray:
 
 def footprints(project, refined, frame, ground) -> list[dict]:
     """Each photo's ground footprint: rays X = C + λ·Aᵀ·(x, y, −f) through the format's corners,
-    cut with the level plane at the mean local height of the points the photo sees."""
+    cut with the level plane at the mean local height of the points the photo sees (one
+    transformation to the project CRS for all corners)."""
     ip = project.image_points
     qidx = {p: i for i, p in enumerate(ground.point_ids.tolist())}
-    out = []
+    kept, rings = [], []
     for j, photo in enumerate(ground.photo_ids):
         seen = [qidx[p] for p in ip.point[ip.rows_of(photo)].tolist() if p in qidx]
         if not seen:
@@ -178,9 +179,14 @@ def footprints(project, refined, frame, ground) -> list[dict]:
         if not (rays[:, 2] < 0).all():  # a corner looks above the horizon: no footprint
             continue
         lam = (z0 - ground.centres[j, 2]) / rays[:, 2]
-        ring = frame.crs_from_local(ground.centres[j] + lam[:, None] * rays)
-        out.append({"photo": photo, "strip": ground.photo_strip[j], "ring": np.vstack([ring, ring[:1]]).tolist()})
-    return out
+        kept.append(j)
+        rings.append(ground.centres[j] + lam[:, None] * rays)
+    if not kept:
+        return []
+    enh = frame.crs_from_local(np.vstack(rings)).reshape(len(kept), 4, 3)
+    closed = np.concatenate([enh, enh[:, :1]], axis=1).tolist()
+    return [{"photo": ground.photo_ids[j], "strip": ground.photo_strip[j], "ring": ring}
+            for j, ring in zip(kept, closed)]
 
 
 def _origin(frame) -> dict:
