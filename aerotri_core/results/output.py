@@ -7,12 +7,14 @@ they were.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..atomic import remove_stale_staging, staged, write_text_files  # noqa: F401  (re-exported)
 from ..geometry.crs import is_local, urn
@@ -36,12 +38,56 @@ def _clean(obj):
     return obj
 
 
+_NEEDS_QUOTES = re.compile(r'[,"\n]')  # what csv.writer quotes with lineterminator "\n" (not a lone \r)
+_CSV_SLICE = 50_000  # rows formatted at a time (memory stays bounded on big tables)
+
+
+def _json_text(obj) -> str:
+    """``obj`` as compact JSON by the C encoder (``json.dump`` to a file always takes the pure
+    Python one); through :func:`_clean` only when it holds NaN, infinities or numpy values."""
+    try:
+        return json.dumps(obj, allow_nan=False)
+    except (TypeError, ValueError):
+        return json.dumps(_clean(obj), allow_nan=False)
+
+
+def _float_cells(values: list[float]) -> list[str]:
+    """``solution.cell`` of each float, without a call per value in the common case: for
+    1e-3 <= |v| < 1e9, ``repr(round(v, 6))`` is ``"%.6f" % v`` without trailing zeros (both are
+    the correctly rounded 6-decimal string; with at most 15 significant digits it is also the
+    shortest that reads back as the same double, which is what repr prints)."""
+    a = np.abs(np.asarray(values, dtype=float))
+    fast = ((a >= 1e-3) & (a < 1e9)).tolist()
+    out = []
+    for v, ok in zip(values, fast):
+        if ok:
+            text = ("%.6f" % v).rstrip("0")
+            out.append(text + "0" if text[-1] == "." else text)
+        else:
+            out.append(cell(v))
+    return out
+
+
+def _column_cells(values: list) -> list[str]:
+    """One column's cells, quoted as ``csv.writer`` quotes them (QUOTE_MINIMAL)."""
+    kinds = set(map(type, values))
+    if kinds <= {float}:
+        return _float_cells(values)
+    out = [cell(v) for v in values]
+    if str in kinds:
+        out = ['"' + c.replace('"', '""') + '"' if _NEEDS_QUOTES.search(c) else c for c in out]
+    return out
+
+
 def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
+    """A table as CSV, formatted column by column: the bytes ``csv.writer`` writes row by row
+    with ``solution.cell`` (tests/core/test_outputs_csv.py), in half the time."""
     with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(columns)
-        for r in rows:
-            w.writerow([cell(r.get(c)) for c in columns])
+        fh.write(",".join(_column_cells(list(columns))) + "\n")
+        for a in range(0, len(rows), _CSV_SLICE):
+            part = rows[a:a + _CSV_SLICE]
+            cols = [_column_cells([r.get(c) for r in part]) for c in columns]
+            fh.write("".join(",".join(row) + "\n" for row in zip(*cols)))
 
 
 def geojson(solution: Solution, table: str) -> dict:
@@ -79,11 +125,9 @@ def write_outputs(solution: Solution, out_dir) -> list[Path]:
             _write_csv(stage / "cameras.csv", CAMERA_COLUMNS, camera_rows(solution.report["cameras"]))
         with open(stage / "report.json", "w", encoding="utf-8") as fh:
             json.dump(_clean(solution.report), fh, indent=2, allow_nan=False)
-        for table in ("points", "photos"):  # json.dumps: the C encoder (json.dump is pure Python)
-            (stage / f"{table}.geojson").write_text(json.dumps(_clean(geojson(solution, table)), allow_nan=False),
-                                                    encoding="utf-8")
-        (stage / "footprints.geojson").write_text(json.dumps(_clean(footprints_geojson(solution)), allow_nan=False),
-                                                  encoding="utf-8")
+        for table in ("points", "photos"):
+            (stage / f"{table}.geojson").write_text(_json_text(geojson(solution, table)), encoding="utf-8")
+        (stage / "footprints.geojson").write_text(_json_text(footprints_geojson(solution)), encoding="utf-8")
         write_html: Callable[[Solution, Any], None] | None
         try:
             from ..report.html import write_html
