@@ -55,6 +55,9 @@ _CONTROL_STYLE = {t: dict(marker=colours.POINT_STYLES[t].marker, facecolor=colou
 
 def _col(rows: list[dict], key: str) -> np.ndarray:
     """A numeric column of a table (NaN where missing or not a number)."""
+    values = [r.get(key) for r in rows]
+    if set(map(type, values)) <= {float, int}:  # the usual case: one conversion
+        return np.array(values, dtype=float).reshape(len(rows))
     out = np.full(len(rows), np.nan)
     for i, r in enumerate(rows):
         v = r.get(key)
