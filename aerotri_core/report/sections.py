@@ -24,7 +24,7 @@ from . import plots
 from .plots import PlotData
 
 _MISSING = object()
-_MAX_TABLE_ROWS = 5000
+_MAX_TABLE_ROWS = 2000  # rows of the points appendix (docs/format.md §4)
 
 # keys of report.json rendered by a dedicated section; anything else is rendered generically
 _KNOWN_KEYS = {
@@ -561,16 +561,26 @@ def _point_sigma_summary(sol: Solution) -> str:
 
 
 def _points_appendix(sol: Solution) -> str:
+    """Every point up to ``_MAX_TABLE_ROWS``; beyond, every control and check point and the first
+    tie points (a table nobody reads in full; points.csv has them all), in the table's order."""
     if not sol.points:
         return ""
     cols = ["point", "type", "n_photos", "E", "N", "H", "sigma_E", "sigma_N", "sigma_H", "res_E", "res_N", "res_H"]
     head = ["point", "type", "photos", "E", "N", "H", "σE", "σN", "σH", "res E", "res N", "res H"]
-    shown = sol.points[:_MAX_TABLE_ROWS]
-    rows = [[_t("points", i, c, p.get(c), ".3f" if c in ("E", "N", "H") else ".4f" if c != "n_photos" else ".4g")
-             for c in cols] for i, p in enumerate(shown)]
-    more = "" if len(sol.points) <= _MAX_TABLE_ROWS else \
-        _note(f"The first {_MAX_TABLE_ROWS} of {len(sol.points)} points; all are in points.csv.")
-    return (f'<section id="points"><h2>Points</h2><details><summary>All {len(sol.points)} points (m)</summary>'
+    n = len(sol.points)
+    if n <= _MAX_TABLE_ROWS:
+        index = list(range(n))
+        more, summary = "", f"All {n} points (m)"
+    else:
+        known = [i for i, p in enumerate(sol.points) if p.get("type") != "TIE"]
+        ties = [i for i, p in enumerate(sol.points) if p.get("type") == "TIE"]
+        index = sorted(known + ties[:max(0, _MAX_TABLE_ROWS - len(known))])
+        more = _note(f"{len(index)} of {n} points: every control and check point ({len(known)}) and the first "
+                     f"{len(index) - len(known)} tie points; all are in points.csv.")
+        summary = f"{len(index)} of {n} points (m)"
+    rows = [[_t("points", i, c, sol.points[i].get(c), ".3f" if c in ("E", "N", "H") else ".4f"
+                if c != "n_photos" else ".4g") for c in cols] for i in index]
+    return (f'<section id="points"><h2>Points</h2><details><summary>{summary}</summary>'
             f"{_table(head, rows, left=2)}{more}</details></section>")
 
 

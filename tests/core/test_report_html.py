@@ -319,6 +319,22 @@ def test_a_900_photo_block_report_is_bounded():
     check_big_figures(sol, figures(text))
 
 
+def test_the_points_appendix_of_a_big_block_keeps_every_control_and_check_point():
+    sol = big_solution(30, 30)  # 7 200 points: more than the appendix shows
+    from aerotri_core.report import sections
+
+    section = sections._points_appendix(sol)
+    rows = [int(r) for r in re.findall(r'data-table="points" data-row="(\d+)" data-col="point"', section)]
+    known = [i for i, p in enumerate(sol.points) if p["type"] != "TIE"]
+    assert len(rows) == sections._MAX_TABLE_ROWS < len(sol.points)
+    assert rows == sorted(rows) and set(known) <= set(rows)  # the table's order, every control and check point
+    ties = [i for i in rows if sol.points[i]["type"] == "TIE"]
+    assert ties == [i for i, p in enumerate(sol.points) if p["type"] == "TIE"][:len(ties)]  # the first tie points
+    assert f"{len(rows)} of {len(sol.points)} points" in section and "points.csv" in section
+    small = sections._points_appendix(big_solution(3, 30))  # 720 points: all, no note
+    assert small.count("data-col=\"point\"") == 720 and "All 720 points" in small and "points.csv" not in small
+
+
 @pytest.mark.slow
 def test_a_10000_photo_block_figures_are_bounded():
     sol = big_solution(100, 100)
