@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     text = table(body, head)
     Path(args.out).write_text(json.dumps({"rows": rows, "exponents": fits, "printout": text}, indent=1) + "\n")
     print(text)
-    return 0 if len(ok) == len(rows) else 1
+    return 0 if len(shown) == len(rows) else 1
 
 
 if __name__ == "__main__":
