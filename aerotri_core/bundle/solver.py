@@ -36,6 +36,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -100,22 +101,37 @@ class _Linear:
     v: np.ndarray  # (N,3,3)
     bp: np.ndarray  # (N,3)
     wb: np.ndarray  # (m,6,3) per active observation
-    w: sp.csr_matrix  # (6P, 3N)
+    obs_at: tuple[np.ndarray, np.ndarray, int, int]  # photo and point of each active observation; P, N
     # self-calibration (n_k camera parameters): photo-camera, camera-camera, camera-point blocks
     hk: np.ndarray | None = None  # (P,6,n_k)
     kk: np.ndarray | None = None  # (n_k,n_k)
     bk: np.ndarray | None = None  # (n_k,)
     wk: np.ndarray | None = None  # (N,n_k,3)
 
+    @cached_property
+    def w(self) -> sp.csr_matrix:
+        """W (6P, 3N) as a sparse matrix, built on first use (the solver works on the blocks
+        ``wb``; the inner datum's dense covariance reads it)."""
+        ph, pt, n_p, n_n = self.obs_at
+        rows = np.broadcast_to(6 * ph[:, None, None] + np.arange(6)[None, :, None], self.wb.shape)
+        cols = np.broadcast_to(3 * pt[:, None, None] + np.arange(3)[None, None, :], self.wb.shape)
+        return sp.coo_matrix((self.wb.ravel(), (rows.ravel(), cols.ravel())), shape=(6 * n_p, 3 * n_n)).tocsr()
+
 
 @dataclass
 class _Reduced:
-    s: sp.csr_matrix  # reduced camera matrix, unscaled
+    blocks: stats.PhotoBlocks  # reduced camera matrix, unscaled, by its 6×6 photo blocks
     rhs: np.ndarray
     vinv: np.ndarray
     s_pk: np.ndarray | None = None  # (6P, n_k) photo-camera block of the reduced system
     s_kk: np.ndarray | None = None  # (n_k, n_k)
     rhs_k: np.ndarray | None = None
+
+    @property
+    def s(self) -> sp.csr_matrix:
+        """The reduced camera matrix as a sparse matrix, built on first use (the factorisations
+        other than the band, the inner datum, the messages of a singular system)."""
+        return self.blocks.tocsr()
 
 
 BAND_FLOPS = 2e10  # above this n·b², CHOLMOD (when installed) instead of the band
@@ -148,7 +164,7 @@ class _Factor:
     ordering, all on the Jacobi-scaled matrix.
     """
 
-    def __init__(self, s: sp.csr_matrix, order: np.ndarray, bandwidth: int):
+    def __init__(self, s: stats.PhotoBlocks | sp.spmatrix, order: np.ndarray, bandwidth: int):
         self.band: stats.BandedCholesky | None = None
         self.lu: Any = None  # scipy's SuperLU
         self.chol: Any = None  # CHOLMOD's factor
@@ -157,6 +173,7 @@ class _Factor:
         if kind == "band":
             self.band = stats.BandedCholesky(s, order, bandwidth)
             return
+        s = s.tocsr()
         self.d = 1.0 / np.sqrt(s.diagonal())
         ds = sp.diags(self.d)
         ss = (ds @ s @ ds).tocsc()
@@ -225,10 +242,6 @@ class _Model:
         self.ctrl_on = self.cgiven & ~self.cfixed  # weighted control, False once rejected
         self.point_excluded = np.zeros(self.n_n, bool)
         self.warnings: list[str] = []
-        u_rows = 6 * np.arange(self.n_p)[:, None, None] + np.arange(6)[None, :, None]
-        u_cols = 6 * np.arange(self.n_p)[:, None, None] + np.arange(6)[None, None, :]
-        self.u_rows = np.broadcast_to(u_rows, (self.n_p, 6, 6)).ravel()
-        self.u_cols = np.broadcast_to(u_cols, (self.n_p, 6, 6)).ravel()
         self.refresh()
 
     # ---- active sets ----------------------------------------------------------------
@@ -274,10 +287,9 @@ class _Model:
         self.ga = self.ggiven
         self.imua = self.igiven
         ph, pt = self.ph[self.ia], self.pt[self.ia]
-        rows = 6 * ph[:, None, None] + np.arange(6)[None, :, None]
-        cols = 3 * pt[:, None, None] + np.arange(3)[None, None, :]
-        self.w_rows = np.broadcast_to(rows, (len(ph), 6, 3)).ravel()
-        self.w_cols = np.broadcast_to(cols, (len(ph), 6, 3)).ravel()
+        self.by_photo = stats.summing_matrix(ph, self.n_p)  # sums over the active observations
+        self.by_point = stats.summing_matrix(pt, self.n_n)
+        self.pairs = stats.photo_pairs(ph, pt, self.n_p, self.n_n)  # the blocks of S (``reduce``)
         self.n_obs = (2 * len(self.ia) + int(self.ka.sum()) + int(self.ga.sum()) + int(self.imua.sum()))
         self.n_unknowns = 6 * self.n_p + 3 * int(self.point_on.sum()) - int(self.fixed[self.point_on].sum())
         if self.calib is not None:
@@ -434,12 +446,12 @@ class _Model:
         n_p, n_n = self.n_p, self.n_n
         r, jc, jp, jk, _ = self.linearise_all(s)
         ph, pt = self.ph[self.ia], self.pt[self.ia]
-        jct = np.swapaxes(jc, 1, 2)
-        jpt = np.swapaxes(jp, 1, 2)
-        u = stats.block_sum(ph, jct @ jc, n_p)
-        bc = stats.block_sum(ph, np.einsum("mij,mj->mi", jct, r), n_p)
-        v = stats.block_sum(pt, jpt @ jp, n_n)
-        bp = stats.block_sum(pt, np.einsum("mij,mj->mi", jpt, r), n_n)
+        jct = np.ascontiguousarray(np.swapaxes(jc, 1, 2))  # contiguous: the batched matmuls 3-5x faster
+        jpt = np.ascontiguousarray(np.swapaxes(jp, 1, 2))
+        u = stats.sum_by(self.by_photo, jct @ jc)
+        bc = stats.sum_by(self.by_photo, np.einsum("mij,mj->mi", jct, r))
+        v = stats.sum_by(self.by_point, jpt @ jp)
+        bp = stats.sum_by(self.by_point, np.einsum("mij,mj->mi", jpt, r))
         wb = jct @ jp
         # control: X_given = X, weight 1/sigma^2
         kk, cc = np.nonzero(self.ka)
@@ -469,14 +481,13 @@ class _Model:
         off_pts = ~self.point_on
         v[off_pts] = _EYE3
         bp[off_pts] = 0.0
-        w = sp.coo_matrix((wb.ravel(), (self.w_rows, self.w_cols)), shape=(6 * n_p, 3 * n_n)).tocsr()
-        lin = _Linear(u, bc, v, bp, wb, w)
+        lin = _Linear(u, bc, v, bp, wb, (ph, pt, n_p, n_n))
         if jk is not None:  # the camera block, coupled to every photo and point of its camera
             jkt = np.swapaxes(jk, 1, 2)
-            lin.hk = stats.block_sum(ph, jct @ jk, n_p)
+            lin.hk = stats.sum_by(self.by_photo, jct @ jk)
             lin.kk = np.einsum("mai,maj->ij", jk, jk)
             lin.bk = np.einsum("mai,ma->i", jk, r)
-            lin.wk = stats.block_sum(pt, jkt @ jp, n_n)
+            lin.wk = stats.sum_by(self.by_point, jkt @ jp)
             lin.wk[off_pts] = 0.0
             c = self.layout()
             wp = np.where(c.has_prior, 1.0 / c.prior_sigma**2, 0.0)
@@ -495,21 +506,25 @@ class _Model:
             v[:, i3, i3] *= 1 + lam
         vinv = self.invert_points(v, iteration)
         pt = self.pt[self.ia]
-        yb = lin.wb @ vinv[pt]
-        n_p, n_n = self.n_p, self.n_n
-        y = sp.coo_matrix((yb.ravel(), (self.w_rows, self.w_cols)), shape=(6 * n_p, 3 * n_n)).tocsr()
-        ubd = sp.coo_matrix((u.ravel(), (self.u_rows, self.u_cols)), shape=(6 * n_p, 6 * n_p)).tocsr()
-        s = (ubd - y @ lin.w.T).tocsr()
-        s = ((s + s.T) * 0.5).tocsr()
-        rhs = lin.bc.ravel() - y @ lin.bp.ravel()
-        red = _Reduced(s, rhs, vinv)
+        yb = lin.wb @ vinv[pt]  # Y = W V⁻¹, (m,6,3)
+        n_p = self.n_p
+        pairs = self.pairs
+        # S = U − Y Wᵀ by its photo blocks: Σ Y_a W_bᵀ over the pairs of observations of a common
+        # point (statistics.PhotoPairs), the lower half only; the diagonal blocks made symmetric
+        sums = pairs.block_sums(yb, np.ascontiguousarray(np.swapaxes(lin.wb, 1, 2)))
+        n_diag = len(pairs.diag_photos)
+        diag = u.copy()
+        diag[pairs.diag_photos] -= sums[:n_diag]
+        diag = 0.5 * (diag + np.swapaxes(diag, 1, 2))
+        rhs = (lin.bc - stats.sum_by(self.by_photo, np.einsum("mij,mj->mi", yb, lin.bp[pt]))).ravel()
+        red = _Reduced(stats.PhotoBlocks(pairs, diag, np.negative(sums[n_diag:])), rhs, vinv)
         if lin.kk is not None:  # S_pk = H − W V⁻¹ W_kᵀ, S_kk = K − W_k V⁻¹ W_kᵀ
             assert lin.hk is not None and lin.bk is not None and lin.wk is not None  # set with kk (normals)
             kk = lin.kk.copy()
             if lam > 0:
                 kk[np.diag_indices_from(kk)] *= 1 + lam
             wkv = lin.wk @ vinv  # (N, n_k, 3)
-            red.s_pk = (lin.hk - stats.block_sum(self.ph[self.ia], yb @ np.swapaxes(lin.wk[pt], 1, 2), n_p)
+            red.s_pk = (lin.hk - stats.sum_by(self.by_photo, yb @ np.swapaxes(lin.wk[pt], 1, 2))
                         ).reshape(6 * n_p, -1)
             red.s_kk = kk - np.einsum("nia,nja->ij", wkv, lin.wk)
             red.s_kk = 0.5 * (red.s_kk + red.s_kk.T)
@@ -565,7 +580,7 @@ def _rank(pts: np.ndarray) -> int:
 
 def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: float,
                    check: bool, iteration: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    s = red.s
+    s = red.blocks
     diag = s.diagonal()
     if np.any(~(diag > 0)):
         q = int(np.flatnonzero(~(diag > 0))[0])
@@ -574,11 +589,11 @@ def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: 
     try:
         fac = _Factor(s, model.order, model.bandwidth)
     except (RuntimeError, np.linalg.LinAlgError) as exc:  # not positive definite / exactly singular
-        raise SolutionError(_singular_message(model, s, iteration)) from exc
+        raise SolutionError(_singular_message(model, red.s, iteration)) from exc
     if check:
         ratio, _ = fac.smallest_pivot()
         if ratio * condition_limit < 1.0:
-            raise SolutionError(_singular_message(model, s, iteration))
+            raise SolutionError(_singular_message(model, red.s, iteration))
     dk = None
     if red.s_kk is not None:  # bordered by the camera parameters: their step first
         assert red.s_pk is not None and red.rhs_k is not None and lin.wk is not None  # set with s_kk (reduce)
@@ -588,9 +603,9 @@ def _solve_reduced(model: _Model, red: _Reduced, lin: _Linear, condition_limit: 
     else:
         dc = fac.solve(red.rhs)
     if not np.all(np.isfinite(dc)):
-        raise SolutionError(_singular_message(model, s, iteration))
-    n_n = model.n_n
-    back = lin.bp - (lin.w.T @ dc).reshape(n_n, 3)
+        raise SolutionError(_singular_message(model, red.s, iteration))
+    ph = model.ph[model.ia]  # Wᵀ dc by the observations' blocks
+    back = lin.bp - stats.sum_by(model.by_point, np.einsum("mji,mj->mi", lin.wb, dc.reshape(-1, 6)[ph]))
     if dk is not None:
         assert lin.wk is not None
         back = back - lin.wk.transpose(0, 2, 1) @ dk
@@ -913,12 +928,12 @@ def _statistics(model: _Model, state: _State, opt: BundleOptions) -> dict:
     every = np.flatnonzero(model.point_on[model.pt])
     r_all, jc_all, jp_all, jk_all, _ = model.linearise_all(state, every)
     try:
-        inv = stats.BandedCholesky(red.s, model.order, model.bandwidth)
+        inv = stats.BandedCholesky(red.blocks, model.order, model.bandwidth)
     except np.linalg.LinAlgError as exc:
         raise SolutionError(_singular_message(model, red.s, 0)) from exc
     if inv.min_pivot_ratio * opt.condition_limit < 1.0:
         raise SolutionError(_singular_message(model, red.s, 0))
-    cof = stats.observation_cofactors(inv, red.vinv, lin.wb, model.ph[model.ia], model.pt[model.ia],
+    cof = stats.observation_cofactors(inv, red.vinv, lin.wb, model.pairs, model.ph[model.ia], model.pt[model.ia],
                                       model.ph[every], model.pt[every], jc_all, jp_all,
                                       np.isin(every, model.ia), n_p, n_n)
     cam = None

@@ -16,11 +16,12 @@ r = 1 − J Q Jᵀ / σ² (whitened: 1 − J Q Jᵀ), and Baarda's w = v / (σ �
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
+from numpy.lib.stride_tricks import as_strided
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.special import ndtri
 
@@ -34,10 +35,21 @@ def critical_value(alpha: float) -> float:
 
 def block_sum(index: np.ndarray, blocks: np.ndarray, n: int) -> np.ndarray:
     """Sum blocks (m, ...) into n rows by ``index``, as one sparse product."""
+    return sum_by(summing_matrix(index, n), blocks)
+
+
+def summing_matrix(index: np.ndarray, n: int) -> sp.csr_matrix:
+    """The (n, m) matrix of ones with ``g @ blocks`` the blocks summed into n rows by ``index``,
+    each row in the order of the blocks (``sum_by``; ``block_sum`` builds it every time)."""
     m = len(index)
+    return sp.csr_matrix((np.ones(m), (index, np.arange(m))), shape=(n, m))
+
+
+def sum_by(g: sp.csr_matrix, blocks: np.ndarray) -> np.ndarray:
+    """Blocks (m, ...) summed into the rows of ``g`` (``summing_matrix``), (n, ...)."""
+    n, m = g.shape
     if m == 0:
         return np.zeros((n,) + blocks.shape[1:])
-    g = sp.csr_matrix((np.ones(m), (index, np.arange(m))), shape=(n, m))
     return np.asarray(g @ blocks.reshape(m, -1)).reshape((n,) + blocks.shape[1:])
 
 
@@ -77,6 +89,200 @@ def photo_order(adjacency: sp.spmatrix, xy: np.ndarray | None = None) -> tuple[n
     return best, best_w
 
 
+_TRIL_R, _TRIL_C = np.tril_indices(6)  # the lower triangle of a 6×6 block, row by row
+PAIR_CHUNK = 8192  # observation pairs per product in ``PhotoPairs.block_sums`` (~2.4 MB)
+
+
+def band_shape(n: int, bandwidth: int) -> tuple[int, int, int]:
+    """(b, blk, big_n) of ``BandedCholesky``: half bandwidth b = 6·bandwidth + 5 of the
+    parameters, the column block of the selected inverse, and the padded order."""
+    b = 6 * int(bandwidth) + 5
+    blk = int(np.clip(b // 2, 8, 96))
+    return b, blk, n + b + blk
+
+
+@dataclass
+class PhotoPairs:
+    """Which pairs of observations sum into which 6×6 photo block of the reduced camera matrix.
+
+    S = U − Σ_j W_j V_j⁻¹ W_jᵀ (Triggs et al. 2000, "Bundle adjustment — a modern synthesis",
+    §6.1) has a block for every photo and for every pair of photos that see a common point;
+    S is symmetric, so only the blocks (i, k) with i > k below the diagonal are formed. Each
+    is a sum over the pairs (a, b) of active observations of one point with photo(a) = i,
+    photo(b) = k of Y_a W_bᵀ, Y_a = W_a V⁻¹ (W_a = J_cᵀ J_p of observation a). ``a``, ``b``
+    index the active observations, sorted by their block: the diagonal blocks first (photo by
+    photo, ``diag_photos``), then ``off_i``, ``off_k``; ``block_sums`` sums the pair products
+    into the blocks, each in the order of its pairs; ``cofactor_sums`` the other way, blocks
+    times W over every ordered pair (a, b) into the observations a.
+    """
+
+    n_photos: int
+    a: np.ndarray
+    b: np.ndarray
+    diag_photos: np.ndarray  # photos with an observation, increasing: the first blocks
+    off_i: np.ndarray  # (n_off,) the photo pairs i > k below the diagonal
+    off_k: np.ndarray
+    block_key: np.ndarray  # (n_blocks,) increasing: photo i for (i, i), P + i P + k for (i, k)
+    # (first pair, end, first block, end, summing matrix) of runs of whole blocks, ~PAIR_CHUNK pairs each
+    chunks: list[tuple[int, int, int, int, sp.csr_matrix]]
+    photo: np.ndarray  # (m,) of the active observations
+    point: np.ndarray
+    n_points: int
+    _band: dict = field(default_factory=dict, repr=False)  # (ipos, b, big_n) → flat band indices
+    _csr: tuple | None = field(default=None, repr=False)
+    _cof: tuple | None = field(default=None, repr=False)
+
+    @property
+    def n_blocks(self) -> int:
+        return len(self.diag_photos) + len(self.off_i)
+
+    def block_sums(self, y: np.ndarray, w_t: np.ndarray) -> np.ndarray:
+        """Σ Y_a W_bᵀ over each block's pairs, (n_blocks, 6, 6), from Y (m,6,3) and Wᵀ (m,3,6)
+        of the active observations (a chunk at a time: the products stay in cache, 2x faster)."""
+        out = np.empty((self.n_blocks, 36))
+        for p0, p1, g0, g1, g in self.chunks:
+            out[g0:g1] = g @ (y[self.a[p0:p1]] @ w_t[self.b[p0:p1]]).reshape(-1, 36)
+        return out.reshape(-1, 6, 6)
+
+    def cofactor_sums(self, q_diag: np.ndarray, q_off: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Σ_b Q(photo a, photo b) W_b over the observations b of a's point, for every active
+        observation a, (m,6,3), from the blocks of a symmetric Q on this pattern (q_diag (P,6,6),
+        q_off (n_off,6,6) as ``PhotoBlocks``) and W (m,6,3), a chunk of observations at a time."""
+        src, block, chunks = self._cofactor_plan()
+        q = np.concatenate([q_diag[self.diag_photos], q_off])
+        q = np.concatenate([q, np.swapaxes(q, 1, 2)])  # then the transposes (the pairs photo(a) < photo(b))
+        out = np.empty((len(w), 18))
+        for f0, f1, a0, a1, g in chunks:
+            out[a0:a1] = g @ (q[block[f0:f1]] @ w[src[f0:f1]]).reshape(-1, 18)
+        return out.reshape(-1, 6, 3)
+
+    def _cofactor_plan(self) -> tuple[np.ndarray, np.ndarray, list]:
+        """Every ordered pair (a, b) of observations of a common point, a-major: b, the pair's
+        block (that of (b, a) + n_blocks, transposed, where photo(a) < photo(b)), and
+        (first pair, end, first a, end, summing matrix) of runs of whole a, ~PAIR_CHUNK pairs
+        each; computed on first use (the covariance)."""
+        if self._cof is None:
+            photo, n_p = self.photo, self.n_photos
+            a, b, row0 = _ordered_pairs(self.point, self.n_points)
+            hi, lo = np.maximum(photo[a], photo[b]), np.minimum(photo[a], photo[b])
+            block = np.searchsorted(self.block_key, np.where(hi == lo, hi, n_p + hi * n_p + lo))
+            block[photo[a] < photo[b]] += len(self.block_key)
+            chunks = []
+            o0, m = 0, len(photo)
+            while o0 < m:
+                o1 = max(int(np.searchsorted(row0, row0[o0] + PAIR_CHUNK)), o0 + 1)
+                f0, f1 = int(row0[o0]), int(row0[o1]) if o1 < m else len(a)
+                chunks.append((f0, f1, o0, o1, summing_matrix(a[f0:f1] - o0, o1 - o0)))
+                o0 = o1
+            self._cof = (b, block, chunks)
+        return self._cof
+
+    def band_index(self, ipos: np.ndarray, b: int, big_n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Flat indices into the band ``ab.T`` (big_n, b + 1) of a ``BandedCholesky``: every
+        diagonal block's lower triangle (P, 21) and every block below the diagonal (n_off, 36)
+        at its place in the photo order (``ipos``: parameter → position); computed once per order."""
+        key = (ipos.tobytes(), b, big_n)
+        if key not in self._band:
+            n_p = self.n_photos
+            base = 6 * np.arange(n_p)
+            rn = ipos[base[:, None] + _TRIL_R]
+            cn = ipos[base[:, None] + _TRIL_C]
+            diag = cn * (b + 1) + (rn - cn)
+            r = ipos[6 * self.off_i[:, None, None] + np.arange(6)[None, :, None]]
+            c = ipos[6 * self.off_k[:, None, None] + np.arange(6)[None, None, :]]
+            lo, off = np.minimum(r, c), np.abs(r - c)
+            if off.size and off.max() > b:
+                raise RuntimeError("BandedCholesky: an entry outside the band")
+            self._band = {key: (diag, (lo * (b + 1) + off).reshape(len(self.off_i), 36))}
+        return self._band[key]
+
+    def csr_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(take, indices, indptr) of S as CSR from [diagonal blocks, blocks below, their
+        transposes above], each raveled: ``data = values[take]``; computed once."""
+        if self._csr is None:
+            n_p, n = self.n_photos, 6 * self.n_photos
+            i6 = np.arange(6)
+            rows = [np.broadcast_to(6 * np.arange(n_p)[:, None, None] + i6[:, None], (n_p, 6, 6)),
+                    np.broadcast_to(6 * self.off_i[:, None, None] + i6[:, None], (len(self.off_i), 6, 6)),
+                    np.broadcast_to(6 * self.off_k[:, None, None] + i6[:, None], (len(self.off_i), 6, 6))]
+            cols = [np.swapaxes(rows[0], 1, 2), np.swapaxes(rows[2], 1, 2), np.swapaxes(rows[1], 1, 2)]
+            row = np.concatenate([x.ravel() for x in rows])
+            col = np.concatenate([x.ravel() for x in cols])
+            take = np.lexsort((col, row))
+            indptr = np.zeros(n + 1, np.int64)
+            np.cumsum(np.bincount(row, minlength=n), out=indptr[1:])
+            self._csr = (take, col[take], indptr)
+        return self._csr
+
+
+def _ordered_pairs(point: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every ordered pair (a, b) of observations of a common point (a = b too), a-major: a, b
+    and the first pair of each observation."""
+    m = len(point)
+    order = np.argsort(point, kind="stable")
+    cnt = np.bincount(point, minlength=n_points)
+    start = np.cumsum(cnt) - cnt
+    na = cnt[point]
+    row0 = np.cumsum(na) - na
+    a = np.repeat(np.arange(m), na)
+    b = order[start[point][a] + np.arange(len(a)) - row0[a]]
+    return a, b, row0
+
+
+def photo_pairs(photo: np.ndarray, point: np.ndarray, n_photos: int, n_points: int) -> PhotoPairs:
+    """The ``PhotoPairs`` of the observations (``photo``, ``point``): every pair (a, b) of
+    observations of one point with photo(a) ≥ photo(b) (both orders, and a = b, on one photo)."""
+    a, b, _ = _ordered_pairs(point, n_points)
+    keep = photo[a] >= photo[b]
+    a, b = a[keep], b[keep]
+    pa, pb = photo[a], photo[b]
+    key = np.where(pa == pb, pa, n_photos + pa * n_photos + pb)  # the diagonal blocks first
+    by_key = np.argsort(key, kind="stable")
+    a, b, key = a[by_key], b[by_key], key[by_key]
+    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]]) if len(key) else np.zeros(0, np.int64)
+    ukey = key[first]
+    n_diag = int(np.searchsorted(ukey, n_photos))
+    off = ukey[n_diag:] - n_photos
+    block = np.repeat(np.arange(len(first)), np.diff(np.r_[first, len(key)]))
+    chunks = []
+    g0 = 0
+    while g0 < len(first):  # cut at the first block starting PAIR_CHUNK pairs on
+        g1 = max(int(np.searchsorted(first, first[g0] + PAIR_CHUNK)), g0 + 1)
+        p0, p1 = int(first[g0]), int(first[g1]) if g1 < len(first) else len(key)
+        chunks.append((p0, p1, g0, g1, summing_matrix(block[p0:p1] - g0, g1 - g0)))
+        g0 = g1
+    return PhotoPairs(n_photos, a, b, ukey[:n_diag], off // n_photos, off % n_photos, ukey, chunks,
+                      photo, point, n_points)
+
+
+@dataclass
+class PhotoBlocks:
+    """A symmetric 6P × 6P matrix by its 6×6 photo blocks: ``diag`` (P,6,6) on the diagonal,
+    ``off`` (n_off,6,6) at (pairs.off_i, pairs.off_k) below it, their transposes above."""
+
+    pairs: PhotoPairs
+    diag: np.ndarray
+    off: np.ndarray
+    _csr: sp.csr_matrix | None = field(default=None, repr=False)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        n = 6 * self.pairs.n_photos
+        return n, n
+
+    def diagonal(self) -> np.ndarray:
+        return np.einsum("pii->pi", self.diag).ravel()
+
+    def tocsr(self) -> sp.csr_matrix:
+        """The matrix as CSR (sorted indices; built on first use)."""
+        if self._csr is None:
+            take, indices, indptr = self.pairs.csr_pattern()
+            values = np.concatenate([self.diag.ravel(), self.off.ravel(), np.swapaxes(self.off, 1, 2).ravel()])
+            self._csr = sp.csr_matrix((values[take], indices, indptr), shape=self.shape)
+            self._csr.has_sorted_indices = True
+        return self._csr
+
+
 class BandedCholesky:
     """Cholesky factor of the reduced camera matrix S (6P × 6P, SPD) as a band.
 
@@ -89,10 +295,8 @@ class BandedCholesky:
     definite.
     """
 
-    def __init__(self, s: sp.spmatrix, order: np.ndarray, bandwidth: int):
-        sb = sp.csr_matrix(s)
-        sb.sum_duplicates()
-        n = sb.shape[0]
+    def __init__(self, s: sp.spmatrix | PhotoBlocks, order: np.ndarray, bandwidth: int):
+        n = s.shape[0]
         n_p = n // 6
         order = np.asarray(order, dtype=np.int64)
         ppos = np.empty(n_p, np.int64)
@@ -100,27 +304,44 @@ class BandedCholesky:
         self.ipos = (6 * ppos[:, None] + np.arange(6)).ravel()  # old parameter -> new index
         self.perm = np.empty(n, np.int64)  # new index -> old parameter
         self.perm[self.ipos] = np.arange(n)
-        b = 6 * int(bandwidth) + 5
-        self.n, self.b = n, b
-        self.blk = int(np.clip(b // 2, 8, 96))
-        self.big_n = n + b + self.blk
-        diag = sb.diagonal()
-        self.d = 1.0 / np.sqrt(diag)
-        c = sb.tocoo()
-        rn, cn = self.ipos[c.row], self.ipos[c.col]
-        keep = rn >= cn
-        off = (rn - cn)[keep]
-        if off.size and off.max() > b:
-            raise RuntimeError("BandedCholesky: an entry outside the band")
-        ab = np.zeros((b + 1, self.big_n))
-        ab[off, cn[keep]] = (c.data * self.d[c.row] * self.d[c.col])[keep]
-        ab[0, n:] = 1.0  # padding: identity
-        self.lb = la.cholesky_banded(ab, lower=True, check_finite=False)
+        self.b, self.blk, self.big_n = band_shape(n, bandwidth)
+        self.n = n
+        # the band, transposed: abt[c, r - c] = S[r, c] scaled, so that ab = abt.T is Fortran-ordered
+        abt = np.zeros((self.big_n, self.b + 1))
+        if isinstance(s, PhotoBlocks):
+            self._fill_from_blocks(abt, s)
+        else:
+            self._fill_from_sparse(abt, s)
+        abt[n:, 0] = 1.0  # padding: identity
+        self.lb = la.cholesky_banded(abt.T, lower=True, overwrite_ab=True, check_finite=False)
         piv = self.lb[0, :n] ** 2
         k = int(np.argmin(piv))
         self.min_pivot_ratio = float(piv[k] / piv.max())
         self.smallest_pivot_param = int(self.perm[k])
         self._zb: np.ndarray | None = None
+
+    def _fill_from_sparse(self, abt: np.ndarray, s: sp.spmatrix) -> None:
+        sb = sp.csr_matrix(s)
+        sb.sum_duplicates()
+        self.d = 1.0 / np.sqrt(sb.diagonal())
+        c = sb.tocoo()
+        rn, cn = self.ipos[c.row], self.ipos[c.col]
+        keep = rn >= cn
+        off = (rn - cn)[keep]
+        if off.size and off.max() > self.b:
+            raise RuntimeError("BandedCholesky: an entry outside the band")
+        abt[cn[keep], off] = (c.data * self.d[c.row] * self.d[c.col])[keep]
+
+    def _fill_from_blocks(self, abt: np.ndarray, s: PhotoBlocks) -> None:
+        """The blocks straight into the band at precomputed places (``PhotoPairs.band_index``)."""
+        pairs = s.pairs
+        d6 = 1.0 / np.sqrt(np.einsum("pii->pi", s.diag))
+        self.d = d6.ravel()
+        diag_at, off_at = pairs.band_index(self.ipos, self.b, self.big_n)
+        flat = abt.reshape(-1)
+        scaled = s.diag * d6[:, :, None] * d6[:, None, :]
+        flat[diag_at] = scaled[:, _TRIL_R, _TRIL_C]
+        flat[off_at] = (s.off * d6[pairs.off_i][:, :, None] * d6[pairs.off_k][:, None, :]).reshape(-1, 36)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         x = np.zeros(self.big_n)
@@ -133,31 +354,34 @@ class BandedCholesky:
     def _selected_inverse(self) -> np.ndarray:
         """zb[c, k] = Z[c + k, c] of the scaled, permuted matrix for 0 <= k < b + blk."""
         b, s, big = self.b, self.blk, self.big_n
-        lb = self.lb
+        w = b + s
         nb = -(-self.n // s)
-        zb = np.zeros((big, b + s))
+        zb = np.zeros((big, w))
         zb[nb * s:, 0] = 1.0  # the padded identity beyond the last block
-        rr = np.arange(s + b)[:, None]
-        cc = np.arange(s)[None, :]
-        dl = rr - cc
-        valid = (dl >= 0) & (dl <= b)
-        dlc = np.clip(dl, 0, b)
-        p, q = np.meshgrid(np.arange(b), np.arange(b), indexing="ij")
-        mn, ad = np.minimum(p, q), np.abs(p - q)
-        low_p, low_q = np.nonzero(np.arange(s + b)[:, None] >= np.arange(s)[None, :])
+        z_flat = zb.reshape(-1)
+        lb_flat = np.asfortranarray(self.lb).reshape(-1, order="F")  # lb[k, c] at c (b + 1) + k
+        step = z_flat.itemsize
+        # strided views of the bands (no gathers): L[j0 + r, j0 + c] = lb[r - c, j0 + c] at
+        # lb_flat[j0 (b + 1) + r + c b]; Z[j + p, j + q] = zb[j + q, p - q] at z_flat[j w + p + q (w - 1)],
+        # both valid for p >= q (r - c <= b): the rest of each view is other entries, masked
+        dl = np.arange(s + b)[:, None] - np.arange(s)[None, :]
+        l_valid = (dl >= 0) & (dl <= b)
+        z_lower = np.tril(np.ones((s, s), bool))
         eye = np.eye(s)
         for jb in range(nb - 1, -1, -1):
             j0 = jb * s
             j1 = j0 + s
-            lblk = np.where(valid, lb[dlc, j0 + cc], 0.0)
+            lblk = np.where(l_valid, as_strided(lb_flat[j0 * (b + 1):], (s + b, s), (step, b * step)), 0.0)
             ljj, ltj = lblk[:s], lblk[s:]
-            ztt = zb[j1 + mn, ad]
+            z_low = np.tril(as_strided(z_flat[j1 * w:], (b, b), (step, (w - 1) * step)))
+            ztt = z_low + np.tril(z_low, -1).T
             linv = la.solve_triangular(ljj, eye, lower=True, check_finite=False)
             g = ltj @ linv
             ztj = -ztt @ g
             zjj = linv.T @ linv - ztj.T @ g
-            zcol = np.vstack([0.5 * (zjj + zjj.T), ztj])
-            zb[j0 + low_q, low_p - low_q] = zcol[low_p, low_q]
+            col = as_strided(z_flat[j0 * w:], (s + b, s), (step, (w - 1) * step), writeable=True)
+            np.copyto(col[:s], 0.5 * (zjj + zjj.T), where=z_lower)
+            col[s:] = ztj
         return zb
 
     def entries(self, r: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -169,6 +393,16 @@ class BandedCholesky:
         if hi.size and (hi - lo).max() >= self.b + self.blk:
             raise RuntimeError("BandedCholesky: an element outside the band was requested")
         return self._zb[lo, hi - lo] * self.d[r] * self.d[c]
+
+    def pattern_blocks(self, pairs: PhotoPairs) -> tuple[np.ndarray, np.ndarray]:
+        """The blocks of S⁻¹ on the pattern of S: (P,6,6) diagonal, (n_off,6,6) at (off_i, off_k)."""
+        n_p = self.n // 6
+        i6 = np.arange(6)
+        shape = (len(pairs.off_i), 6, 6)
+        r = np.broadcast_to(6 * pairs.off_i[:, None, None] + i6[:, None], shape)
+        c = np.broadcast_to(6 * pairs.off_k[:, None, None] + i6[None, :], shape)
+        q_off = self.entries(r.ravel(), c.ravel()).reshape(shape)
+        return self.photo_blocks(np.arange(n_p), np.arange(n_p)), q_off
 
     def photo_blocks(self, i: np.ndarray, k: np.ndarray) -> np.ndarray:
         """The 6×6 blocks (S⁻¹)(photo i, photo k), (n,6,6); each distinct pair is gathered once."""
@@ -200,19 +434,39 @@ class Cofactors:
     q_obs: np.ndarray  # (E,2) J Q Jᵀ diagonal of each requested observation (whitened)
 
 
-def observation_cofactors(inv: BandedCholesky, vinv: np.ndarray, wb: np.ndarray, act_photo: np.ndarray,
-                          act_point: np.ndarray, obs_photo: np.ndarray, obs_point: np.ndarray,
-                          j_photo: np.ndarray, j_point: np.ndarray, obs_active: np.ndarray,
-                          n_photos: int, n_points: int) -> Cofactors:
+def observation_cofactors(inv: BandedCholesky, vinv: np.ndarray, wb: np.ndarray, pairs: PhotoPairs,
+                          act_photo: np.ndarray, act_point: np.ndarray, obs_photo: np.ndarray,
+                          obs_point: np.ndarray, j_photo: np.ndarray, j_point: np.ndarray,
+                          obs_active: np.ndarray, n_photos: int, n_points: int) -> Cofactors:
     """Cofactor blocks and J Q Jᵀ of the observations (obs_photo, obs_point).
 
     ``wb`` (m,6,3) are the Wᵀ-blocks J_cᵀ J_p of the m active observations
-    (``act_photo``, ``act_point``); the requested observations E (with whitened
-    Jacobians ``j_photo`` (E,2,6), ``j_point`` (E,2,3)) may include inactive ones;
-    ``obs_active`` marks the requested ones that are the active ones, in the same order.
+    (``act_photo``, ``act_point``; ``pairs`` their ``PhotoPairs``); the requested observations
+    E (with whitened Jacobians ``j_photo`` (E,2,6), ``j_point`` (E,2,3)) may include inactive
+    ones; ``obs_active`` marks the requested ones that are the active ones, in the same order.
     """
-    q_photo = inv.photo_blocks(np.arange(n_photos), np.arange(n_photos))
-    # pairs (a, b): a requested, b active, same point
+    q_photo, q_off = inv.pattern_blocks(pairs)
+    e = len(obs_point)
+    tmp = np.empty((e, 6, 3))  # Σ_b Q_cc(i_a, k_b) W_b over the active b of a's point
+    tmp[obs_active] = pairs.cofactor_sums(q_photo, q_off, wb)
+    if not obs_active.all():  # rejected observations: their photo pairs need not be in S's pattern
+        tmp[~obs_active] = _cofactor_sums(inv, wb, act_photo, act_point, obs_photo[~obs_active],
+                                          obs_point[~obs_active], n_points)
+    q_cp = -tmp @ vinv[obs_point]
+    acc = block_sum(act_point, np.swapaxes(wb, 1, 2) @ tmp[obs_active], n_points)
+    q_point = vinv + vinv @ acc @ vinv
+    q_point = 0.5 * (q_point + np.swapaxes(q_point, 1, 2))
+    # J Q Jᵀ = J_c Q_cc J_cᵀ + 2 J_c Q_cp J_pᵀ + J_p Q_pp J_pᵀ, the diagonal
+    q_obs = (np.einsum("eij,eij->ei", j_photo @ q_photo[obs_photo], j_photo)
+             + 2.0 * np.einsum("eij,eij->ei", j_photo @ q_cp, j_point)
+             + np.einsum("eij,eij->ei", j_point @ q_point[obs_point], j_point))
+    return Cofactors(q_photo, q_point, q_cp, q_obs)
+
+
+def _cofactor_sums(inv: BandedCholesky, wb: np.ndarray, act_photo: np.ndarray, act_point: np.ndarray,
+                   obs_photo: np.ndarray, obs_point: np.ndarray, n_points: int) -> np.ndarray:
+    """Σ_b Q_cc(i_a, k_b) W_b over the active observations b of the point of each requested a
+    (any observations, their blocks gathered pair by pair), (E,6,3)."""
     order_b = np.argsort(act_point, kind="stable")
     cnt = np.bincount(act_point, minlength=n_points)
     start = np.cumsum(cnt) - cnt
@@ -222,19 +476,7 @@ def observation_cofactors(inv: BandedCholesky, vinv: np.ndarray, wb: np.ndarray,
     offs = np.arange(len(a_rep)) - np.repeat(np.cumsum(na) - na, na)
     b = order_b[start[obs_point][a_rep] + offs]
     zpair = inv.photo_blocks(obs_photo[a_rep], act_photo[b])
-    tmp = block_sum(a_rep, zpair @ wb[b], e)  # Σ_b Q_cc(i_a, k_b) W_b
-    q_cp = -tmp @ vinv[obs_point]
-    acc = block_sum(act_point, np.swapaxes(wb, 1, 2) @ tmp[obs_active], n_points)
-    q_point = vinv + vinv @ acc @ vinv
-    q_point = 0.5 * (q_point + np.swapaxes(q_point, 1, 2))
-    j = np.concatenate([j_photo, j_point], axis=2)  # (E,2,9)
-    q9 = np.empty((e, 9, 9))
-    q9[:, :6, :6] = q_photo[obs_photo]
-    q9[:, :6, 6:] = q_cp
-    q9[:, 6:, :6] = np.swapaxes(q_cp, 1, 2)
-    q9[:, 6:, 6:] = q_point[obs_point]
-    q_obs = np.einsum("eij,ejk,eik->ei", j, q9, j)
-    return Cofactors(q_photo, q_point, q_cp, q_obs)
+    return block_sum(a_rep, zpair @ wb[b], e)
 
 
 def variance_components(res_w: np.ndarray, r_img: np.ndarray, active: np.ndarray, group: np.ndarray,
