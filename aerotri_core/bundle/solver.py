@@ -16,7 +16,8 @@ coordinate fixed: it is eliminated from the unknowns), and optionally camera pos
 (GNSS) and attitudes (IMU). Gauss-Newton with Levenberg-Marquardt damping when a step would increase
 the cost; analytic Jacobians, vectorised over observations; sparse normal equations
 reduced to the photo parameters by the Schur complement (3x3 point blocks inverted all at
-once). The reduced camera system is factored as a band (photos reordered to a small
+once; the 6x6 photo blocks of the reduced system summed over the pairs of observations of a
+common point, ``statistics.PhotoPairs``). The reduced camera system is factored as a band (photos reordered to a small
 bandwidth: strip by strip for a regular block, reverse Cuthill-McKee otherwise; LAPACK's
 banded Cholesky) while that is cheap, else by CHOLMOD (scikit-sparse, if importable) or
 SuperLU with a minimum-degree ordering. The same band gives the needed blocks of its

@@ -286,8 +286,9 @@ class PhotoBlocks:
 class BandedCholesky:
     """Cholesky factor of the reduced camera matrix S (6P × 6P, SPD) as a band.
 
-    The photos are put in ``order`` (``photo_order``; bandwidth ``bandwidth`` photos, which
-    must cover every photo pair of S), S is scaled to a unit diagonal and factored with
+    S is a sparse matrix or its ``PhotoBlocks`` (placed in the band at indices computed once
+    per photo order). The photos are put in ``order`` (``photo_order``; bandwidth ``bandwidth``
+    photos, which must cover every photo pair of S), S is scaled to a unit diagonal and factored with
     LAPACK's banded Cholesky (cost n b², b = 6·bandwidth + 5). ``solve`` solves S x = r;
     ``photo_blocks`` gives 6×6 blocks of S⁻¹ for any photo pairs within the band, from the
     Takahashi recurrence Z L = L⁻ᵀ run backwards over column blocks (cost ~2 n b²), without
