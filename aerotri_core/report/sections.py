@@ -116,7 +116,8 @@ def _t(table: str, row: int, col: str, value, spec: str = ".4g") -> str:
     """A table value (points, photos, models, image_residuals) with its origin (``table`` and
     ``col`` are the code's own names: no escaping needed)."""
     if type(value) is float and math.isfinite(value):  # the bulk of the tables: _json_attr and _fmt inlined
-        return f'<span data-table="{table}" data-row="{row}" data-col="{col}" data-value="{value!r}">{value:{spec}}</span>'
+        return (f'<span data-table="{table}" data-row="{row}" data-col="{col}" data-value="{value!r}">'
+                f"{value:{spec}}</span>")
     return (f'<span data-table="{table}" data-row="{row}" data-col="{col}" data-value="{_json_attr(value)}">'
             f"{_fmt(value, spec)}</span>")
 

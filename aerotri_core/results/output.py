@@ -53,7 +53,7 @@ def _json_text(obj) -> str:
 
 def _float_cells(values: list[float]) -> list[str]:
     """``solution.cell`` of each float, without a call per value in the common case: for
-    1e-3 <= |v| < 1e9, ``repr(round(v, 6))`` is ``"%.6f" % v`` without trailing zeros (both are
+    1e-3 <= |v| < 1e9, ``repr(round(v, 6))`` is ``f"{v:.6f}"`` without trailing zeros (both are
     the correctly rounded 6-decimal string; with at most 15 significant digits it is also the
     shortest that reads back as the same double, which is what repr prints)."""
     a = np.abs(np.asarray(values, dtype=float))
@@ -61,7 +61,7 @@ def _float_cells(values: list[float]) -> list[str]:
     out = []
     for v, ok in zip(values, fast):
         if ok:
-            text = ("%.6f" % v).rstrip("0")
+            text = f"{v:.6f}".rstrip("0")
             out.append(text + "0" if text[-1] == "." else text)
         else:
             out.append(cell(v))

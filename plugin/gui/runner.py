@@ -28,12 +28,12 @@ from ..qgis_io.results import (
     find_group,
     group_layers,
     place_local,
-    unreference,
     read_edits,
     relate,
     remove_group,
     set_project_crs,
     summary,
+    unreference,
 )
 from .task import TriangulationTask, default_gpkg
 
