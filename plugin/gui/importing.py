@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ..core import import_project, module
 
@@ -49,13 +50,10 @@ class ImportRequest:
     force: bool = False  # replace an existing project.toml / control.csv
 
 
-@dataclass
-class ImportResult:
-    format: str
-    out_dir: Path
-    written: list[Path]
-    notes: list[str]
-    project_path: Path | None  # project.toml in out_dir, when there is one
+#: what an import gives: the core's ``formats.ImportResult`` itself (``format``, ``out_dir``,
+#: ``written``, ``notes``, ``project_path``); the core is loaded through ``plugin.core`` only,
+#: so the name is for annotations
+ImportResult = Any
 
 
 def core_request(request: ImportRequest) -> formats.OdmImport | formats.DbatImport | formats.GcpCsvImport:  # noqa: F821
@@ -92,5 +90,4 @@ def run_import(request: ImportRequest) -> ImportResult:
     :raises AerotriError: the core's message (bad input, a file that exists without ``force``,
         a folder that cannot be written); nothing is then written.
     """
-    result = import_project(core_request(request))
-    return ImportResult(request.format, result.out_dir, result.written, result.notes, result.project_path)
+    return import_project(core_request(request))
