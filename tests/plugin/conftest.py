@@ -120,3 +120,17 @@ def bad_project(tmp_path) -> Path:
         encoding="utf-8",
     )
     return path
+
+
+@pytest.fixture(scope="session")
+def rendered_strip(tmp_path_factory) -> Path:
+    """A strip of three rendered film scans (300 µm; 0°, 90° mirrored, 180°; cross fiducials)
+    made once by the CLI; tests that write into it take a copy."""
+    out = tmp_path_factory.mktemp("rendered") / "strip"
+    proc = subprocess.run([sys.executable, "-m", "aerotri_core", "simulate", "--out", str(out), "--photos", "3",
+                           "--seed", "5", "--render", "--scan-resolution-um", "300", "--scan-orientations",
+                           "0,90m,180", "--fiducial-style", "cross"], cwd=REPO, env=core_env(),
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return out
+

@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import csv
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from plugin_helpers import REPO, core_env
+from plugin_helpers import read_csv
 from qgis.core import QgsFeature, QgsGeometry, QgsPointXY, QgsProject, QgsRasterLayer, QgsVectorLayer
 
 SHOTS = Path("/tmp/aerotri_comparator")
@@ -28,20 +26,12 @@ def mark_errors(rows, truth) -> list[float]:
                            float(r["y"]) - truth[(r["photo"], r["mark"])][1])) for r in rows]
 
 
-def read(path) -> list[dict]:
-    with open(path, newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))
+read = read_csv
 
 
 @pytest.fixture(scope="module")
-def rendered(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("comparator") / "strip"
-    proc = subprocess.run([sys.executable, "-m", "aerotri_core", "simulate", "--out", str(out), "--photos", "3",
-                           "--seed", "5", "--render", "--scan-resolution-um", "300", "--scan-orientations",
-                           "0,90m,180", "--fiducial-style", "cross"], cwd=REPO, env=core_env(),
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    return out
+def rendered(rendered_strip) -> Path:
+    return rendered_strip  # copied by ``project`` before anything writes into it
 
 
 @pytest.fixture()

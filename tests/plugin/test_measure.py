@@ -4,35 +4,27 @@ here: the same results as the core's library on a small rendered strip."""
 
 from __future__ import annotations
 
-import csv
 import json
-import subprocess
-import sys
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
-from plugin_helpers import REPO, core_env
+from plugin_helpers import read_csv
 from qgis.core import QgsProcessingContext, QgsProcessingException, QgsProcessingFeedback
 from test_processing import qgis_process_profile, run_qgis_process  # noqa: F401 - the profile fixture
 
 MARK_MM = 4.8  # the renderer's mark at 300 µm: 16 px
 
 
-def read(path) -> list[dict]:
-    with open(path, newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))
+read = read_csv
 
 
 @pytest.fixture(scope="module")
-def scans(tmp_path_factory) -> Path:
-    """A strip of three rendered film scans (300 µm; 0°, 90° mirrored, 180°) made by the CLI."""
+def scans(rendered_strip, tmp_path_factory) -> Path:
+    """A copy of the session's rendered strip (the measuring writes its tables into it)."""
     out = tmp_path_factory.mktemp("scans") / "strip"
-    proc = subprocess.run([sys.executable, "-m", "aerotri_core", "simulate", "--out", str(out), "--photos", "3",
-                           "--seed", "5", "--render", "--scan-resolution-um", "300", "--scan-orientations",
-                           "0,90m,180", "--fiducial-style", "cross"], cwd=REPO, env=core_env(),
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
+    shutil.copytree(rendered_strip, out)
     return out
 
 
