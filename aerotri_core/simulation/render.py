@@ -32,8 +32,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -47,7 +45,7 @@ from ..imaging.forward import ImageModel, image_model
 from ..imaging.refine import InteriorOrientation
 from ..project import CameraKind, read_project
 from ..raster import GeoTiffWriter, GridSpec, open_raster, sample
-from .simulate import SimOptions, SimResult, simulate
+from .simulate import SimOptions, SimResult, simulate, write_csv, write_text
 
 FIDUCIAL_STYLES = ("cross", "dot", "cross_in_circle", "notch")
 SCAN_ORIENTATIONS = ("0", "90", "180", "270", "0m", "90m", "180m", "270m")
@@ -391,17 +389,6 @@ def _read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _write_csv(path: Path, header: list[str], rows: list[list], decimals: int = 6) -> None:
-    def cell(v) -> str:
-        return repr(round(float(v), decimals)) if isinstance(v, (float, np.floating)) else str(v)
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-        f.write("\n".join([",".join(header)] + [",".join(cell(v) for v in r) for r in rows]) + "\n")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-
-
 def _grid_over(e_lo: float, n_lo: float, e_hi: float, n_hi: float, gsd: float) -> GridSpec:
     x0, y1 = math.floor(e_lo / gsd) * gsd, math.ceil(n_hi / gsd) * gsd
     w = int(math.ceil((e_hi - x0) / gsd))
@@ -569,33 +556,29 @@ def render(sim: SimResult, sim_options: SimOptions, options: RenderOptions | Non
 
     # the truth and the measurements (with the simulation's noise) in scan px
     dec = 6
-    _write_csv(out / "truth_image_points_px.csv", ["photo", "point", "x", "y"], img_rows, dec)
+    write_csv(out / "truth_image_points_px.csv", ["photo", "point", "x", "y"], img_rows, dec)
     meas = [[p, q, x + meas_rng.standard_normal() * noise_px, y + meas_rng.standard_normal() * noise_px]
             for p, q, x, y in img_rows]
-    _write_csv(out / "image_points.csv", ["photo", "point", "x", "y"], meas, dec)
+    write_csv(out / "image_points.csv", ["photo", "point", "x", "y"], meas, dec)
     fid_truth_path = None
     if film:
         fid_truth_path = out / "truth_fiducials_px.csv"
-        _write_csv(fid_truth_path, ["photo", "mark", "x", "y"], fid_rows, dec)
-        _write_csv(out / "fiducials.csv", ["photo", "mark", "x", "y"],
-                   [[p, m, x + meas_rng.standard_normal() * noise_px / 2, y + meas_rng.standard_normal() * noise_px / 2]
-                    for p, m, x, y in fid_rows], dec)
-    _write_csv(out / "truth_scans.csv", ["photo", "rotation_deg", "mirrored", "width_px", "height_px",
-                                         "a11", "a12", "tx", "a21", "a22", "ty"], scan_rows, 12)
-    _write_csv(out / "truth_points.csv", ["point", "E", "N", "H"], [[i, *v] for i, v in zip(ids, enh)], 9)
+        write_csv(fid_truth_path, ["photo", "mark", "x", "y"], fid_rows, dec)
+        write_csv(out / "fiducials.csv", ["photo", "mark", "x", "y"],
+                  [[p, m, x + meas_rng.standard_normal() * noise_px / 2, y + meas_rng.standard_normal() * noise_px / 2]
+                   for p, m, x, y in fid_rows], dec)
+    write_csv(out / "truth_scans.csv", ["photo", "rotation_deg", "mirrored", "width_px", "height_px",
+                                        "a11", "a12", "tx", "a21", "a22", "ty"], scan_rows, 12)
+    write_csv(out / "truth_points.csv", ["point", "E", "N", "H"], [[i, *v] for i, v in zip(ids, enh)], 9)
     ctrl = _read_csv(out / "control.csv")
     by_id = dict(zip(ids, enh))
-    _write_csv(out / "control.csv", ["point", "E", "N", "H", "type"],
-               [[r["point"], *by_id[r["point"]], r["type"]] for r in ctrl], 9)
+    write_csv(out / "control.csv", ["point", "E", "N", "H", "type"],
+              [[r["point"], *by_id[r["point"]], r["type"]] for r in ctrl], 9)
     toml = (out / "project.toml").read_text(encoding="utf-8").rstrip("\n")
     if "[photos]" not in toml:
         toml += ('\n\n# rendered by aerotri_core.simulation.render: scans, dem.tif, truth_ortho.tif\n'
                  '[photos]\nimages = "scans/{photo}.tif"\n')
-    fd, tmp = tempfile.mkstemp(prefix=".project.toml.", dir=out)
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(toml)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, out / "project.toml")
+    write_text(out / "project.toml", toml)
     return RenderResult(out, out / "project.toml", scans, dem_path, truth_path, out / "truth_image_points_px.csv",
                         fid_truth_path, out / "truth_scans.csv", scan_gsd, truth_gsd,
                         {sc.photo: sc.size_px for sc in scenes},

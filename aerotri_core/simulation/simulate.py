@@ -551,8 +551,8 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
     out.mkdir(parents=True, exist_ok=True)
     im_dec = (4 if o.camera == "digital" else 6) if o.noise_um > 0 else 15  # noise-free: full precision
     strip_names = [f"S{s + 1}" for s in photo_strip]
-    _write_csv(out / "image_points.csv", ["photo", "point", "x", "y"],
-               [[photo_ids[i], point_ids[p], *v] for i, p, v in zip(obs_photo, obs_point, xy)], im_dec)
+    write_csv(out / "image_points.csv", ["photo", "point", "x", "y"],
+              [[photo_ids[i], point_ids[p], *v] for i, p, v in zip(obs_photo, obs_point, xy)], im_dec)
     given = pts_enh.copy()
     if o.noise_seed is not None:  # a noise draw: the control measured with its sigmas too ([weights] below)
         crng = np.random.default_rng([o.noise_seed, 89])
@@ -560,25 +560,25 @@ def simulate(options: SimOptions, out_dir: str | Path) -> SimResult:
         for pid, typ in control_types.items():
             if typ == "CHECK":
                 given[int(pid) - 1] = pts_enh[int(pid) - 1]
-    _write_csv(out / "control.csv", ["point", "E", "N", "H", "type"],
-               [[pid, *given[int(pid) - 1], typ] for pid, typ in
-                sorted(control_types.items(), key=lambda kv: int(kv[0]))], 9)
-    _write_csv(out / "truth_points.csv", ["point", "E", "N", "H"],
-               [[pid, *pts_enh[j]] for j, pid in enumerate(point_ids)], 9)
-    _write_csv(out / "truth_photos.csv", ["photo", "E", "N", "H", "omega_deg", "phi_deg", "kappa_deg", "strip"],
-               [[photo_ids[i], *cam_enh[i], *opk_deg[i], strip_names[i]] for i in range(n_cam)], 12)
+    write_csv(out / "control.csv", ["point", "E", "N", "H", "type"],
+              [[pid, *given[int(pid) - 1], typ] for pid, typ in
+               sorted(control_types.items(), key=lambda kv: int(kv[0]))], 9)
+    write_csv(out / "truth_points.csv", ["point", "E", "N", "H"],
+              [[pid, *pts_enh[j]] for j, pid in enumerate(point_ids)], 9)
+    write_csv(out / "truth_photos.csv", ["photo", "E", "N", "H", "omega_deg", "phi_deg", "kappa_deg", "strip"],
+              [[photo_ids[i], *cam_enh[i], *opk_deg[i], strip_names[i]] for i in range(n_cam)], 12)
     fid_path = None
     if o.camera == "film":
         fid_path = out / "fiducials.csv"
-        _write_csv(fid_path, ["photo", "mark", "x", "y"], fid_rows, im_dec)
+        write_csv(fid_path, ["photo", "mark", "x", "y"], fid_rows, im_dec)
     crs_text = ":".join(crs.to_authority()) if crs.to_authority() else o.crs
     if o.gnss:  # camera positions as a GNSS/INS would give them: the truth plus noise (own seed)
         grng = np.random.default_rng([o.seed, 97] if o.noise_seed is None else [o.noise_seed, 97])
         g = cam_enh + grng.standard_normal((n_cam, 3)) * [o.gnss_xy_m, o.gnss_xy_m, o.gnss_h_m]
-        _write_csv(out / "photos.csv", ["photo", "E", "N", "H", "sigma_xy_m", "sigma_h_m"],
-                   [[photo_ids[i], *g[i], float(o.gnss_xy_m), float(o.gnss_h_m)] for i in range(n_cam)], 6)
-    _write_text(out / "project.toml", _project_toml(o, crs_text, camera_toml, photo_ids, photo_strip, cam_h_m))
-    _write_text(out / "truth_camera.json", json.dumps(true_camera(o), indent=2) + "\n")
+        write_csv(out / "photos.csv", ["photo", "E", "N", "H", "sigma_xy_m", "sigma_h_m"],
+                  [[photo_ids[i], *g[i], float(o.gnss_xy_m), float(o.gnss_h_m)] for i in range(n_cam)], 6)
+    write_text(out / "project.toml", _project_toml(o, crs_text, camera_toml, photo_ids, photo_strip, cam_h_m))
+    write_text(out / "truth_camera.json", json.dumps(true_camera(o), indent=2) + "\n")
     return SimResult(out, out / "project.toml", out / "image_points.csv", fid_path, out / "control.csv",
                      out / "truth_points.csv", out / "truth_photos.csv", crs_text, point_ids, pts_enh,
                      photo_ids, cam_enh, opk_deg, strip_names, control_types, (lat0, lon0, h0), int(obs_photo.size))
@@ -677,7 +677,7 @@ def _project_toml(o: SimOptions, crs_text, camera_toml, photo_ids, photo_strip, 
     return "\n".join(lines)
 
 
-def _write_text(path: Path, text: str) -> None:
+def write_text(path: Path, text: str) -> None:
     """Write atomically: a temporary file in the same folder, then a rename."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
@@ -686,8 +686,9 @@ def _write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _write_csv(path: Path, header: list[str], rows: list[list], decimals: int) -> None:
+def write_csv(path: Path, header: list[str], rows: list[list], decimals: int = 6) -> None:
+    """A table of the simulation (floats rounded to ``decimals``), written atomically."""
     def cell(v) -> str:
         return repr(round(float(v), decimals)) if isinstance(v, (float, np.floating)) else str(v)
 
-    _write_text(path, "\n".join([",".join(header)] + [",".join(cell(v) for v in r) for r in rows]) + "\n")
+    write_text(path, "\n".join([",".join(header)] + [",".join(cell(v) for v in r) for r in rows]) + "\n")
