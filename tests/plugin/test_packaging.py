@@ -3,16 +3,59 @@
 from __future__ import annotations
 
 import configparser
+import re
 import sys
 import zipfile
 
-from plugin_helpers import BUILD, PLUGIN_DIR, ZIP, register_plugin_path
+from plugin_helpers import BUILD, PLUGIN_DIR, REPO, ZIP, register_plugin_path
 from qgis.core import QgsApplication
 
 REQUIRED_METADATA = ["name", "qgisMinimumVersion", "description", "about", "version", "author", "email",
                      "repository", "tracker", "homepage", "tags", "category", "icon", "hasProcessingProvider"]
-CONTRACT_PARAMETERS = ["PROJECT", "METHOD", "OUTPUT_POINTS", "OUTPUT_PHOTOS", "OUTPUT_RESIDUALS",
-                       "OUTPUT_REPORT"]
+FORMAT_MD = REPO / "docs" / "format.md"
+
+
+def contract_parameters() -> dict[str, list[str]]:
+    """The parameters of every Processing algorithm as docs/format.md (the contract) lists them.
+
+    Each ``| parameter | … |`` table belongs to the algorithm id named last before it in a heading
+    or at the start of a paragraph (``### 8.4 Processing: `aerotri:orthorectify` …``,
+    ``**Processing**: `aerotri:control_from_reference` …``, `` `aerotri:dem` (…): ``); its rows'
+    first cells name the parameters (``| `FIELD_E`, `FIELD_N` | …`` names two).
+    """
+    tables: dict[str, list[str]] = {}
+    current: str | None = None
+    in_table = False
+    for line in FORMAT_MD.read_text(encoding="utf-8").splitlines():
+        if line.startswith(("#", "`aerotri:", "**Processing**")):
+            ids = re.findall(r"`(aerotri:[a-z_]+)`", line)
+            if ids:
+                current = ids[-1]
+        if line.startswith("| parameter |"):
+            in_table = current is not None and current not in tables
+            if in_table:
+                tables[current] = []
+            continue
+        if not line.startswith("|"):
+            in_table = False
+            continue
+        if in_table and current is not None and not line.startswith("|---"):
+            first_cell = line.split("|")[1]
+            tables[current].extend(re.findall(r"`([A-Z][A-Z0-9_]*)`", first_cell))
+    # 5.3: "Parameters, in order: PROJECT, then <its table>, then METHOD and the outputs of 5.2"
+    if "aerotri:triangulate_layer_control" in tables and "aerotri:triangulate" in tables:
+        tables["aerotri:triangulate_layer_control"] = sorted(
+            set(tables["aerotri:triangulate_layer_control"]) | set(tables["aerotri:triangulate"]))
+    return tables
+
+
+def test_format_md_lists_the_parameters_of_seven_algorithms():
+    """The parser above reads the contract: a table for each algorithm, the ones named in 5.2."""
+    tables = contract_parameters()
+    assert len(tables) == 7, sorted(tables)
+    assert {"PROJECT", "METHOD", "OUTPUT_POINTS", "OUTPUT_PHOTOS", "OUTPUT_RESIDUALS", "OUTPUT_MODELS",
+            "OUTPUT_FOOTPRINTS", "OUTPUT_RESIDUAL_VECTORS", "OUTPUT_REPORT",
+            "OUTPUT_FOLDER"} == set(tables["aerotri:triangulate"])
 
 
 def test_metadata_is_complete():
@@ -61,10 +104,13 @@ def test_load_start_and_unload(iface, qgis_processing):
         assert sys.modules["aerotri"].__file__.startswith(str(PLUGIN_DIR))
         provider = registry.providerById("aerotri")
         assert provider is not None
-        algorithm = registry.algorithmById("aerotri:triangulate")
-        assert algorithm is not None
-        names = [p.name() for p in algorithm.parameterDefinitions()]
-        assert all(name in names for name in CONTRACT_PARAMETERS), names
+        contract = contract_parameters()
+        assert sorted(contract) == sorted(a.id() for a in provider.algorithms())
+        for algorithm_id, documented in contract.items():
+            algorithm = registry.algorithmById(algorithm_id)
+            assert algorithm is not None, algorithm_id
+            names = {p.name() for p in algorithm.parameterDefinitions()}
+            assert names == set(documented), (algorithm_id, sorted(names ^ set(documented)))
         assert registry.algorithmById("aerotri:triangulate_layer_control") is not None
         assert plugin.action is not None and not plugin.action.icon().isNull()
         assert "aerotri.aerotri_core" in sys.modules  # the core ships inside the plugin
