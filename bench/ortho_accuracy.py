@@ -1,4 +1,4 @@
-"""The figures of docs/notes/ortho12.md: a rendered film strip orthorectified on three surfaces.
+"""The figures of docs/design/orthophotos.md: a rendered film strip orthorectified on three surfaces.
 
     PROJ_DATA=/usr/share/proj .venv/bin/python -m bench.ortho_accuracy [--work DIR]
 

@@ -7,7 +7,7 @@ solves it with the bundle from the true measurements, and orthorectifies photo 1
 ``--mosaic`` also both photos into a mosaic) at the native GSD (0.24 m). Each phase runs in a
 child process; its peak resident memory (``ru_maxrss``) and wall time are printed and written to
 ``DIR/ortho_memory.json``. GDAL's block cache is bounded by GDAL_CACHEMAX=256 (MB) as the
-command line does. Not a test: no assertion, a figure for docs/notes/ortho12.md.
+command line does. Not a test: no assertion, a figure for docs/benchmark.md.
 """
 
 from __future__ import annotations

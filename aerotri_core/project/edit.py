@@ -1,5 +1,5 @@
 """Writing a user's edits back into the project's tables: a control point's type, an image
-observation switched on or off (docs/notes/results13.md).
+observation switched on or off (docs/format.md §7.2).
 
 Only the cells that change are rewritten; every other byte of the table (comments, the other
 columns, their order, quoting of untouched lines, line ends, a BOM) stays as it was. Each

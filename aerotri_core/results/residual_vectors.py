@@ -1,5 +1,5 @@
 """Residual vectors to draw on a map: ground errors of control and check points, and image
-residuals placed on the photo footprints (docs/notes/results13.md).
+residuals placed on the photo footprints (docs/format.md §5.4).
 
 The plugin draws these records as line layers; the geometry is computed here so that the
 plugin does no photogrammetry.

@@ -52,7 +52,7 @@ TABLES = {
     "image_residuals": (QT_TRANSLATE_NOOP(CONTEXT, "image residuals"), False, None),
 }
 VECTORS_NAME = QT_TRANSLATE_NOOP(CONTEXT, "residual vectors")
-#: the columns of the residual-vector layer (docs/notes/results13.md)
+#: the columns of the residual-vector layer (docs/format.md §5.4; docs/design/qgis.md)
 VECTOR_COLUMNS = ["kind", "point", "photo", "type", "component", "size_m", "size_um", "res_E", "res_N", "res_H",
                   "vx_um", "vy_um", "w_x", "w_y", "redundancy", "blunder", "flagged", "exaggeration", "use"]
 USE_FIELD = "use"  # image observations: 1 in use; set 0 in the attribute table and "Solve again" to switch off
