@@ -334,7 +334,7 @@ def run_bundle(project, refined, control, ground, frame, prog):
              "w": max(abs(row["w_x"]), abs(row["w_y"]))}
             for row in residual_rows if row["blunder"] in ("yes", "rejected")
         ] + [
-            {"kind": "control", "point": ctrl_ids[i], "w": float(np.nanmax(np.abs(res.ctrl_w[i])))}
+            {"kind": "control", "point": ctrl_ids[i], "w": _largest_abs(res.ctrl_w[i])}
             for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), 3).any(axis=1))
         ],
         "photo_observations": photo_observation_rows(res, prob.photo_ids),
@@ -355,3 +355,11 @@ def run_bundle(project, refined, control, ground, frame, prog):
         bundle=bundle,
     )
     return out, stats, residual_rows
+
+
+def _largest_abs(values) -> float:
+    """The largest |value| among the finite ones; NaN when none is (a control point whose w-tests
+    were not computed: rejected before the statistics), without numpy's All-NaN warning."""
+    v = np.abs(np.asarray(values, float))
+    v = v[np.isfinite(v)]
+    return float(v.max()) if v.size else float("nan")

@@ -38,6 +38,7 @@ import numpy as np
 from ..errors import Cancelled, InputError, SolutionError
 from ..imaging.surface import DemSurface
 from ..measure.matching_backend import get_backend
+from ..measure.scans import format_half_extent_mm
 from ..ortho import OrthoRequest, orthorectify
 from ..pipeline import solve
 from ..project import CameraKind, read_project
@@ -129,12 +130,10 @@ def _half_footprint_m(project, strip, photo: str) -> float:
     """Half the side of a photo's footprint at its strip's ground height (the format's half over the
     photo scale), from its approximate camera height."""
     cam = project.camera_of(photo)
-    if cam.kind == CameraKind.FILM:
-        half_mm = float(np.abs(np.array(list(cam.fiducials_mm.values()))).max())
-    elif cam.kind == CameraKind.DIGITAL:
-        half_mm = 0.5 * max(cam.image_size_px) * cam.pixel_size_mm
+    if cam.kind in (CameraKind.FILM, CameraKind.DIGITAL):
+        half_mm = max(format_half_extent_mm(cam))
     else:
-        half_mm = 115.0
+        half_mm = 115.0  # photo coordinates in mm, no format given: half of a 23 cm film frame
     h = project.photo_info.enh[photo][2] if photo in project.photo_info.enh else strip.flying_height_m
     return half_mm * max(h - strip.ground_height_m, 1.0) / cam.focal_length_mm
 
@@ -158,12 +157,7 @@ def _footprints(run, geometries, project, height_m: float) -> dict[str, np.ndarr
     out = {}
     frame = run.frame
     for p, g in geometries.items():
-        cam = project.camera_of(p)
-        if cam.kind == CameraKind.FILM:
-            half = float(np.abs(np.array(list(cam.fiducials_mm.values()))).max())
-            hx = hy = half
-        else:
-            hx, hy = cam.image_size_px[0] * cam.pixel_size_mm / 2, cam.image_size_px[1] * cam.pixel_size_mm / 2
+        hx, hy = format_half_extent_mm(project.camera_of(p))
         t = np.linspace(-0.95, 0.95, FOOTPRINT_LATTICE)
         gx, gy = np.meshgrid(t * hx, t * hy)
         meas = g.model.measured_from_fiducial_mm(np.column_stack([gx.ravel(), gy.ravel()]))
