@@ -27,6 +27,7 @@ class LocalFrame:
         self.crs_text = crs_text
         self.origin_enh = np.asarray(origin_enh, dtype=float)
         self.is_local = is_local(crs_text)
+        self.is_compound = False  # a compound CRS (horizontal + vertical): heights transformed too
         self.wkt = ""
         if self.is_local:
             return
@@ -46,7 +47,7 @@ class LocalFrame:
             self._to_geo = pyproj.Transformer.from_crs(crs, target, always_xy=True)
         else:
             self._to_geo = pyproj.Transformer.from_crs(horizontal, geodetic, always_xy=True)
-        self._compound = crs.is_compound
+        self.is_compound = bool(crs.is_compound)
         self.area = crs.area_of_use
         ell = geodetic.ellipsoid
         self._earth = Geocentric(ell.semi_major_metre, 1.0 / ell.inverse_flattening if ell.inverse_flattening else 0.0)
@@ -58,7 +59,7 @@ class LocalFrame:
     def geodetic_from_crs(self, enh: np.ndarray) -> np.ndarray:
         e, n, h = enh[:, 0], enh[:, 1], enh[:, 2]
         with np.errstate(invalid="ignore"):
-            if self._compound:
+            if self.is_compound:
                 lon, lat, hh = self._to_geo.transform(e, n, h)
             else:
                 lon, lat = self._to_geo.transform(e, n)
@@ -73,7 +74,7 @@ class LocalFrame:
 
     def crs_from_geodetic(self, llh: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):
-            if self._compound:
+            if self.is_compound:
                 e, n, h = self._to_geo.transform(llh[:, 0], llh[:, 1], llh[:, 2], direction="INVERSE")
             else:
                 e, n = self._to_geo.transform(llh[:, 0], llh[:, 1], direction="INVERSE")
