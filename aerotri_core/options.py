@@ -81,3 +81,12 @@ def one_of(name: str, value, choices: Iterable[str]) -> str:
     if value not in options:
         raise InputError(f"{name} must be one of {', '.join(options)}, got {value!r}")
     return str(value)
+
+
+def parameter(field: str, processing: str | None = None, request_field: str | None = None) -> str:
+    """The name of a request field as both shells know it, for messages: the CLI flag and the
+    Processing parameter (``parameter("min_correlation", "MIN_CORRELATION")`` →
+    ``--min-correlation (MIN_CORRELATION)``); a field without a Processing parameter is named by
+    its flag and the request field (``--line-mm (line_mm)``; ``request_field`` where it is not the
+    flag's name)."""
+    return f"--{field.replace('_', '-')} ({processing or request_field or field})"

@@ -30,6 +30,7 @@ def _progress(quiet: bool):
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
+    from ..measure.gates import MAX_ARRAY_MB
     from ..measure.templates import ORIENTATIONS, STYLES
 
     ap.description = ("Automatic measurement on the scans of a project ([photos] images): fiducial marks, "
@@ -61,6 +62,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                    help="marks brighter or darker than their ground (default: either)")
     f.add_argument("--backend", default="auto", choices=["auto", "cv2", "numpy"],
                    help="OpenCV where it imports (auto), or force one")
+    f.add_argument("--max-array-mb", type=float, default=MAX_ARRAY_MB,
+                   help=f"refuse a search whose arrays would exceed this (MB, default {MAX_ARRAY_MB:g})")
     f.add_argument("--quiet", action="store_true", help="no progress and summary")
     t = sub.add_parser("ties", help="match tie points on the scans; add them to the image-point table")
     t.add_argument("project", help="the project file (project.toml); fiducials measured (film)")
@@ -71,12 +74,14 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                    "[measurements] image_points)")
     t.add_argument("--template-px", type=int, default=25, help="side of the matching patch (scan px, default 25)")
     t.add_argument("--min-correlation", type=float, default=0.7,
-                   help="least correlation of a least-squares match (default 0.7)")
+                   help="least correlation of a least-squares match, in (0, 1) (default 0.7)")
     t.add_argument("--overview-mm", type=float, help="pixel of the overviews that are matched (mm on the photo; "
-                   "default: 1/1000 of the format, at least 2 scan pixels)")
+                   "default: 1/1000 of the format, at least 2 scan pixels; given: from a scan pixel to 1/100 of the format)")
     t.add_argument("--id-prefix", default="T", help="prefix of the new point ids (default T: T1, T2, …)")
     t.add_argument("--backend", default="auto", choices=["auto", "cv2", "numpy"],
                    help="auto: SIFT with OpenCV where it imports, else area-based matching in numpy")
+    t.add_argument("--max-array-mb", type=float, default=MAX_ARRAY_MB,
+                   help=f"refuse overviews whose arrays would exceed this (MB, default {MAX_ARRAY_MB:g})")
     t.add_argument("--quiet", action="store_true", help="no progress and summary")
     measure_control.add_parser(sub)
 
@@ -99,16 +104,14 @@ def execute(args: argparse.Namespace) -> int:
     if args.what == "fiducials":
         from ..measure.fiducials import FiducialRequest, measure_fiducials
 
-        for name in ("threshold_um", "mark_size_mm", "line_mm", "search_mm"):
-            if not getattr(args, name) > 0:
-                raise InputError(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
         res = measure_fiducials(FiducialRequest(
             project=args.project, template=args.template, template_from=_click(args.template_from),
             orientation=args.orientation,
             first_orientation=args.first_orientation, scan_resolution_um=args.scan_resolution_um,
             mark_size_mm=args.mark_size_mm, line_mm=args.line_mm, search_mm=args.search_mm,
             threshold_um=args.threshold_um, min_score=args.min_score, polarity=args.polarity,
-            out_table=args.out_table, backend=args.backend, progress=_progress(args.quiet)))
+            out_table=args.out_table, backend=args.backend, progress=_progress(args.quiet),
+            max_array_mb=args.max_array_mb))
         if not args.quiet:
             for t in res.templates:
                 where = f", from photo {t.photo} at ({t.at_px[0]:.1f}, {t.at_px[1]:.1f})" if t.at_px else ""
@@ -130,12 +133,10 @@ def execute(args: argparse.Namespace) -> int:
         return 0
     from ..measure.ties import TieRequest, match_tie_points
 
-    if not 6 <= args.per_model <= 100:
-        raise InputError(f"--per-model must be from 6 to 100, got {args.per_model}")
     ties = match_tie_points(TieRequest(
         project=args.project, per_model=args.per_model, backend=args.backend, overview_mm_per_px=args.overview_mm,
         template_px=args.template_px, min_correlation=args.min_correlation, id_prefix=args.id_prefix,
-        out_table=args.out_table, progress=_progress(args.quiet)))
+        out_table=args.out_table, progress=_progress(args.quiet), max_array_mb=args.max_array_mb))
     if not args.quiet:
         models = {k: v for k, v in ties.per_model.items() if k not in ties.cross_strip}
         print(f"{len(ties.points)} tie points ({ties.backend}); {ties.kept_rows} rows kept; "

@@ -37,6 +37,7 @@ from ..project.model import MarkShape
 from ..raster import RasterReader, open_raster
 from ..results.output import write_text_files
 from .correlate import POLARITIES
+from .gates import MAX_ARRAY_MB, check_fiducial_request, interior_gate, resolution_gate, size_gate
 from .fiducial_search import (
     Hypothesis,
     ScanSearch,
@@ -116,6 +117,7 @@ class FiducialRequest:
     scans: ScanSource | None = None
     progress: Callable[[float, str], None] | None = None
     cancel: Callable[[], bool] | None = None
+    max_array_mb: float = MAX_ARRAY_MB
 
 
 @dataclass
@@ -201,11 +203,7 @@ class _Settings:
 def _settings(req: FiducialRequest) -> _Settings:
     if req.polarity not in (None, *POLARITIES):
         raise InputError(f"polarity must be one of {', '.join(POLARITIES)}, got {req.polarity!r}")
-    for name in ("threshold_um", "search_mm", "mark_size_mm", "line_mm"):
-        if not getattr(req, name) > 0:
-            raise InputError(f"{name} must be positive, got {getattr(req, name)}")
-    if req.scan_resolution_um is not None and not req.scan_resolution_um > 0:
-        raise InputError(f"scan_resolution_um must be positive, got {req.scan_resolution_um}")
+    check_fiducial_request(req)
     if req.first_orientation not in ORIENTATIONS:
         raise InputError(f"first_orientation must be one of {', '.join(ORIENTATIONS)}, got {req.first_orientation!r}")
     project = read_scan_project(req.project)
@@ -494,6 +492,7 @@ def _measure_photo(photo: str, req: FiducialRequest, st: _Settings, looks: dict[
         res_mm = (req.scan_resolution_um / 1000.0) if req.scan_resolution_um else \
             estimate_resolution_mm(cam, reader.width, reader.height)
         scan = ScanSearch(reader, st.backend, cam, looks, res_mm, req.search_mm, req.min_score, st.polarity)
+        _search_size_gate(photo, reader, looks, res_mm, req)
         hyps = hypotheses(scan, list(ORIENTATIONS) if hint == "auto" else [hint])
         best = best_hypothesis(hyps)
         name = _look_names(looks)
@@ -535,6 +534,7 @@ def _measure_photo(photo: str, req: FiducialRequest, st: _Settings, looks: dict[
                 f"{reader.path.name} (scan {lab.hypothesis.orientation}, template {name}, NCC ≥ {req.min_score}, "
                 f"search ± {req.search_mm:g} mm); check the template, the scan resolution or the orientation")
         io = fit_labelling(photo, cam, pts)
+        resolution_gate(photo, reader.path.name, req.scan_resolution_um, 1000.0 * io.unit_mm())
         flagged = np.hypot(*io.residual_um.T) > req.threshold_um
         found = [p for p in pts if p is not None]
         mres = [MarkResult(m, float(p.x), float(p.y), float(p.score), io.residual_um[i], bool(flagged[i]))
@@ -544,6 +544,22 @@ def _measure_photo(photo: str, req: FiducialRequest, st: _Settings, looks: dict[
         previous[strip.name] = _overview(reader, photo, cam, io)
     return PhotoFiducials(photo, lab.hypothesis.orientation, lab.how, 1000.0 * io.unit_mm(), mres, io.rms_um, io,
                           lab.note)
+
+
+SEARCH_BYTES_PER_PX = 48  # a search window: the data, its mask and the NCC's sums (float64)
+
+
+def _search_size_gate(photo: str, reader, looks: dict[str, MarkLook], res_mm: float, req: FiducialRequest) -> None:
+    """The largest search window (± search_mm at the coarse level of its look) within the limit."""
+    worst = 0.0
+    for look in {id(lk): lk for lk in looks.values()}.values():
+        f = look.coarse_factor(res_mm)
+        factor = reader.level_factor(reader.level_for(f))[0]
+        side = 2 * (req.search_mm / res_mm / factor + look.size_px(res_mm) / factor) + 1
+        worst = max(worst, side)
+    size_gate(f"photo {photo!r}: the search windows of the marks ({worst:.0f} px across)",
+              SEARCH_BYTES_PER_PX * worst * worst, req.max_array_mb,
+              "check --scan-resolution-um, --search-mm and --mark-size-mm, or raise the limit")
 
 
 def _look_names(looks: dict[str, MarkLook]) -> str:
@@ -575,6 +591,7 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
             req.progress(k / max(len(st.photos), 1), f"fiducials: photo {photo}")
         cname = st.project.photo_camera[photo]
         results.append(_measure_photo(photo, req, st, looks[cname], cameras.setdefault(cname, _Camera()), previous))
+    interior_gate(_fits(st, results), st.project.interior_tolerance_um)
     result = FiducialResult(results, None, st.backend.name, templates=templates)
     for pf in results:
         for m in pf.marks:
@@ -588,6 +605,15 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
     if req.progress is not None:
         req.progress(1.0, "fiducials: done")
     return result
+
+
+def _fits(st: _Settings, results: list[PhotoFiducials]):
+    """Per photo what the interior gate judges: its fit, the marks' scan px and calibrated mm, the scan."""
+    for pf in results:
+        cam = st.project.camera_of(pf.photo)
+        name = st.project.image_path(pf.photo).name if isinstance(st.source, ProjectScans) else f"scan {pf.photo}"
+        yield (pf.interior, np.array([[m.x_px, m.y_px] for m in pf.marks]),
+               np.array([cam.fiducials_mm[m.mark] for m in pf.marks]), name)
 
 
 def write_fiducial_table(result: FiducialResult, path, keep_other_photos: bool = True) -> Path:

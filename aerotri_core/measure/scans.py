@@ -25,7 +25,7 @@ from ..imaging.forward import ImageModel
 from ..imaging.refine import fit_interior
 from ..project import Camera, CameraKind, Strip
 from ..project.document import load_document
-from ..project.reader import _Section, read_cameras, read_strips  # the project file's own section readers
+from ..project.reader import _Section, read_cameras, read_images, read_strips  # the project file's own section readers
 from ..project.tables import read_table
 from ..raster import RasterReader, open_scan
 
@@ -43,6 +43,7 @@ class ScanProject:
     fiducials_path: Path | None
     control_path: Path | None
     photo_enh: dict[str, np.ndarray] = field(default_factory=dict)  # GNSS positions from the photos file
+    interior_tolerance_um: float = 30.0  # [adjustment] interior_tolerance_um: the fiducial gate (as run's)
 
     @property
     def photos(self) -> list[str]:
@@ -88,9 +89,11 @@ def read_scan_project(path) -> ScanProject:
     ctrl = _Section(doc.get("control", {}), "control", file)
     return ScanProject(
         path=path, cameras=cameras, photo_camera=photo_camera, strips=strips,
-        images=_Section(doc.get("photos", {}), "photos", file).text("images", ""),
+        images=read_images(doc, file, [p for s in strips for p in s.photos]),
         image_points_path=base / meas.text("image_points"), fiducials_path=fid,
-        control_path=base / ctrl.text("file") if ctrl.has("file") else None, photo_enh=photo_enh)
+        control_path=base / ctrl.text("file") if ctrl.has("file") else None, photo_enh=photo_enh,
+        interior_tolerance_um=_Section(doc.get("adjustment", {}), "adjustment", file).number(
+            "interior_tolerance_um", 30.0, positive=True))
 
 
 def existing_fiducials(project: ScanProject) -> dict[str, dict[str, np.ndarray]]:
@@ -191,7 +194,26 @@ class ProjectScans:
         self.project = project
 
     def open(self, photo: str) -> RasterReader:
-        return open_scan(self.project.image_path(photo), f"scan of photo {photo}")
+        path = self.project.image_path(photo)
+        check_readable(path, f"scan of photo {photo}")
+        return open_scan(path, f"scan of photo {photo}")
+
+
+def check_readable(path: Path, what: str) -> None:
+    """A file that exists but cannot be read is named for what it is (permission denied), before
+    GDAL would call it a file of unknown format."""
+    import os
+
+    if path.is_dir():
+        raise InputError(f"{what}: {path} is a folder, not an image file")
+    if path.exists() and not os.access(path, os.R_OK):
+        raise InputError(f"{what}: {path}: permission denied (the file cannot be read)")
+    if path.is_file():
+        try:
+            with open(path, "rb") as f:
+                f.read(1)
+        except PermissionError:
+            raise InputError(f"{what}: {path}: permission denied (the file cannot be read)") from None
 
 
 class MemoryScan:

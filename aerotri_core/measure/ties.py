@@ -33,6 +33,7 @@ import numpy as np
 from ..errors import Cancelled, InputError
 from ..project import CameraKind
 from ..results.output import write_text_files
+from .gates import MAX_ARRAY_MB, check_tie_request, overview_gate, pair_order_gate, scan_size_gate
 from .matching_backend import Backend, get_backend
 from .scans import (
     ProjectScans,
@@ -51,6 +52,7 @@ from .tie_select import Target, TieGap, grid_shape, plan, select
 from .tie_tracks import Track, tracks
 
 AUTO = "auto"
+PHOTOS_KEPT = 8  # scans and overviews kept open (an LRU): the memory of the matching is bounded by it
 MAX_PER_MODEL = 100  # the von Gruber grid is 3 × 34 at most: more points per model add little to a bundle
 MIN_CROSS_MATCHES = 12  # a pair across strips with fewer overview matches does not overlap usefully
 WEAK_TEXTURE = 0.25  # an empty area whose overview contrast is below 1/4 of the pair's median: weak texture
@@ -78,6 +80,7 @@ class TieRequest:
     scans: ScanSource | None = None
     progress: Callable[[float, str], None] | None = None
     cancel: Callable[[], bool] | None = None
+    max_array_mb: float = MAX_ARRAY_MB
 
 
 @dataclass
@@ -100,13 +103,7 @@ class TieResult:
 
 
 def _check(req: TieRequest) -> None:
-    if not 6 <= req.per_model <= MAX_PER_MODEL:
-        raise InputError(f"per_model must be from 6 (the six von Gruber areas) to {MAX_PER_MODEL}, "
-                         f"got {req.per_model}")
-    if req.template_px < 9:
-        raise InputError(f"template_px must be at least 9, got {req.template_px}")
-    if not 0 < req.min_correlation < 1:
-        raise InputError(f"min_correlation must be between 0 and 1, got {req.min_correlation}")
+    check_tie_request(req, MAX_PER_MODEL)
 
 
 def _photos(req: TieRequest, project: ScanProject) -> Photos:
@@ -117,9 +114,18 @@ def _photos(req: TieRequest, project: ScanProject) -> Photos:
     px_mm = min(math.sqrt(abs(np.linalg.det(frames[p].linear_mm_per_px()))) for p in project.photos)
     # 1/1000 of the format: a 1000² overview (SIFT's sweet spot), never finer than 2 scan pixels
     s = req.overview_mm_per_px or max(2.0 * px_mm, 2.0 * max(max(h) for h in half.values()) / 1000.0)
+    overview_gate(half, s, px_mm, PHOTOS_KEPT, req.max_array_mb, req.overview_mm_per_px is not None)
     masks = {p: [np.asarray(v) for v in project.camera_of(p).fiducials_mm.values()]
              if project.camera_of(p).kind == CameraKind.FILM else [] for p in project.photos}
-    return Photos(req.scans or ProjectScans(project), frames, half, s, masks)
+    photos = Photos(req.scans or ProjectScans(project), frames, half, s, masks, keep=PHOTOS_KEPT)
+    try:
+        for p in project.photos:
+            r = photos.reader(p)
+            scan_size_gate(project, p, frames[p], r.width, r.height, Path(r.path).name)
+    except BaseException:
+        photos.close()
+        raise
+    return photos
 
 
 def _transfer_consistent(tp: TiePoint, frames: dict, transfers: dict[tuple[str, str], Transfer]) -> bool:
@@ -227,6 +233,11 @@ def merge_table(project: ScanProject, req: TieRequest, points: list[TiePoint]) -
     old = existing_image_points(out if out is not None and out.is_file() else project.image_points_path)
     other_step = _automatic_control(project)
     keep_rows = [r for r in old.rows if r.get("source", "") != AUTO or r["point"] in other_step]
+    replaced = len(old.rows) - len(keep_rows)
+    if not points and replaced and req.write:
+        raise InputError(f"no tie point passed (--min-correlation (min_correlation) {req.min_correlation:g}, "
+                         f"--per-model (PER_MODEL) {req.per_model}): writing would replace the {replaced} rows of "
+                         f"earlier tie points in {(out or project.image_points_path).name} with none; nothing written")
     used = {r["point"] for r in keep_rows}
     n = 0
     for t in points:
@@ -268,6 +279,8 @@ def match_tie_points(request: TieRequest) -> TieResult:
 
     try:
         matches, counts, cross = _match_pairs(project, photos, backend, check, progress)
+        pair_order_gate(project.strips, {(m.a, m.b): np.median(m.xy_b_mm - m.xy_a_mm, axis=0) for m in matches
+                                         if len(m.xy_a_mm)})
         transfers = {(m.a, m.b): tr for m in matches if (tr := fit_transfer(m.xy_a_mm, m.xy_b_mm)) is not None}
         all_tracks = tracks(matches, 1.0 * photos.s)  # one overview pixel: the same feature seen twice
         targets, models = _targets(project, all_tracks, matches, cross, req.per_model)

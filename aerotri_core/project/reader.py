@@ -196,6 +196,17 @@ def read_cameras(doc: dict, file: str) -> dict[str, Camera]:
     return cameras
 
 
+def read_images(doc: dict, file: str, photos: list[str]) -> str:
+    """``[photos] images``: the path pattern of the scans. Without ``{photo}`` it names one file,
+    which can be the scan of one photo only: with several photos it is refused (every photo would
+    be measured on the same scan)."""
+    images = _Section(doc.get("photos", {}), "photos", file).text("images", "")
+    if images and "{photo}" not in images and len(photos) > 1:
+        raise InputError(f"{file}: [photos] images = {images!r} has no {{photo}}: it names one file for the "
+                         f"{len(photos)} photos of the strips (e.g. images = \"scans/{{photo}}.tif\")")
+    return images
+
+
 def read_strips(doc: dict, file: str) -> list[Strip]:
     """The strips of a project document (``[strip]`` or ``[[strips]]``), each photo in one strip only."""
     if "strip" in doc and "strips" in doc:
@@ -289,7 +300,7 @@ def read_project(path, method: str | None = None) -> Project:
         path=path, name=name, crs=crs, method=method, cameras=cameras, photo_camera=photo_camera,
         strips=strips, image_points=image_points, fiducials=fiducials, control=control,
         photo_info=photo_info, weights=weights, options=options,
-        images=_Section(doc.get("photos", {}), "photos", file).text("images", ""),
+        images=read_images(doc, file, photos),
     )
     _check(project)
     return project
