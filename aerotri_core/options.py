@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from contextlib import contextmanager
 
 from .errors import InputError
 
@@ -83,10 +84,26 @@ def one_of(name: str, value, choices: Iterable[str]) -> str:
     return str(value)
 
 
-def parameter(field: str, processing: str | None = None, request_field: str | None = None) -> str:
-    """The name of a request field as both shells know it, for messages: the CLI flag and the
-    Processing parameter (``parameter("min_correlation", "MIN_CORRELATION")`` →
-    ``--min-correlation (MIN_CORRELATION)``); a field without a Processing parameter is named by
-    its flag and the request field (``--line-mm (line_mm)``; ``request_field`` where it is not the
-    flag's name)."""
-    return f"--{field.replace('_', '-')} ({processing or request_field or field})"
+
+def shells(field: str, processing: str | None = None, flag: str | None = None) -> str:
+    """How both shells know a request field: its CLI flag and its Processing parameter
+    (``shells("min_score", "MIN_SCORE")`` → ``--min-score, Processing MIN_SCORE``); ``flag`` where it is
+    not the field's name (``overview_mm_per_px``: ``--overview-mm``); a field without a Processing
+    parameter is named by its flag alone."""
+    cli = flag or "--" + field.replace("_", "-")
+    return cli + (f", Processing {processing}" if processing else "")
+
+
+def parameter(field: str, processing: str | None = None, flag: str | None = None) -> str:
+    """A request field for a message's prose: ``min_correlation (--min-correlation)``."""
+    return f"{field} ({shells(field, processing, flag)})"
+
+
+@contextmanager
+def known_as(field: str, processing: str | None = None, flag: str | None = None):
+    """Checks of ``field`` inside the block: an ``InputError`` gets both shells' names appended
+    (``… got 1.5 (--min-correlation)``)."""
+    try:
+        yield
+    except InputError as exc:
+        raise InputError(f"{exc} ({shells(field, processing, flag)})") from None

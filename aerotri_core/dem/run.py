@@ -102,12 +102,20 @@ def _nice(value: float) -> float:
     return round(value / p) * p
 
 
+MASK_MAX_MM = 30.0  # fiducial_mask_mm and edge_mask_mm: at most this
+
+
 def _check(r: DemRequest) -> None:
     if r.gsd_m is not None:
-        options.positive("gsd", r.gsd_m, "metres")
-    options.one_of("method", r.method, METHODS)
-    options.non_negative("fiducial_mask", r.fiducial_mask_mm, "mm")
-    options.non_negative("edge_mask", r.edge_mask_mm, "mm")
+        with options.known_as("gsd", "GSD"):
+            options.positive("gsd", r.gsd_m, "metres")
+    with options.known_as("method", "METHOD"):
+        options.one_of("method", r.method, METHODS)
+    # a mask wider than MASK_MAX_MM leaves too little of a format to match (a 230 mm film: 3/4 of it)
+    with options.known_as("fiducial_mask_mm"):
+        options.in_range("fiducial_mask_mm", r.fiducial_mask_mm, 0.0, MASK_MAX_MM, "mm")
+    with options.known_as("edge_mask_mm"):
+        options.in_range("edge_mask_mm", r.edge_mask_mm, 0.0, MASK_MAX_MM, "mm")
     options.integer("tile_px", r.tile_px, 128, 8192)
     options.one_of("backend", r.backend, ("auto", "cv2", "numpy"))
     if r.fill is not None and str(r.fill) != FILL_INTERPOLATE and not Path(r.fill).is_file():

@@ -532,7 +532,7 @@ def _measure_photo(photo: str, req: FiducialRequest, st: _Settings, looks: dict[
             raise InputError(
                 f"photo {photo!r}: fiducial mark(s) {', '.join(repr(m) for m in missing)} not found on "
                 f"{reader.path.name} (scan {lab.hypothesis.orientation}, template {name}, NCC ≥ {req.min_score}, "
-                f"search ± {req.search_mm:g} mm); check the template, the scan resolution or the orientation")
+                f"search ± {req.search_mm:g} mm); check the template, the scan resolution, the orientation or the marks' calibrated coordinates")
         io = fit_labelling(photo, cam, pts)
         resolution_gate(photo, reader.path.name, req.scan_resolution_um, 1000.0 * io.unit_mm())
         flagged = np.hypot(*io.residual_um.T) > req.threshold_um

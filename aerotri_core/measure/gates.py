@@ -46,7 +46,7 @@ FILM_EXTENT_MAX = 1.5
 MAX_ARRAY_MB = 2048.0  # default limit of one run's measuring arrays (max_array_mb; --max-array-mb)
 
 
-def check_out_table(path, flag: str = "--out-table (OUT_TABLE)") -> Path | None:
+def check_out_table(path, flag: str = "out_table (--out-table, Processing OUT_TABLE)") -> Path | None:
     """The table to write: a file name, not a folder (its folder must exist)."""
     if path is None:
         return None
@@ -58,36 +58,41 @@ def check_out_table(path, flag: str = "--out-table (OUT_TABLE)") -> Path | None:
     return p
 
 
+def _check(field: str, check, value, *args, processing: str | None = None, flag: str | None = None, **kw):
+    with options.known_as(field, processing, flag):
+        return check(field, value, *args, **kw)
+
+
 def check_fiducial_request(req) -> None:
     """The options of a ``FiducialRequest``."""
-    P = options.parameter
-    options.positive(P("threshold_um", "THRESHOLD_UM"), req.threshold_um, "µm")
-    options.in_range(P("mark_size_mm", "MARK_SIZE_MM"), req.mark_size_mm, 0.2, 20.0, "mm")
-    line = options.in_range(P("line_mm"), req.line_mm, 0.0, 5.0, "mm", open_low=True)
-    if line > req.mark_size_mm / 2:
-        raise InputError(f"{P('line_mm')} must be at most half the mark size ({P('mark_size_mm', 'MARK_SIZE_MM')} "
-                         f"= {req.mark_size_mm:g} mm), got {req.line_mm!r}")
-    options.in_range(P("search_mm"), req.search_mm, 0.0, 30.0, "mm", open_low=True)
+    _check("threshold_um", options.positive, req.threshold_um, "µm", processing="THRESHOLD_UM")
+    mark = _check("mark_size_mm", options.in_range, req.mark_size_mm, 0.2, 20.0, "mm", processing="MARK_SIZE_MM")
+    _check("line_mm", options.in_range, req.line_mm, 0.0, mark / 2, "mm (half the mark size at most)",
+           open_low=True)
+    _check("search_mm", options.in_range, req.search_mm, 0.0, 30.0, "mm", open_low=True)
     if req.scan_resolution_um is not None:
-        options.in_range(P("scan_resolution_um", "SCAN_RESOLUTION_UM"), req.scan_resolution_um, 1.0, 2000.0, "µm")
-    options.in_range(P("min_score"), req.min_score, 0.0, 1.0, open_low=True, open_high=True)
-    options.positive(P("max_array_mb"), req.max_array_mb, "MB")
+        _check("scan_resolution_um", options.in_range, req.scan_resolution_um, 1.0, 2000.0, "µm",
+               processing="SCAN_RESOLUTION_UM")
+    _check("min_score", options.in_range, req.min_score, 0.0, 1.0, open_low=True, open_high=True)
+    _check("max_array_mb", options.positive, req.max_array_mb, "MB")
     check_out_table(req.out_table)
 
 
 def check_tie_request(req, max_per_model: int) -> None:
     """The options of a ``TieRequest`` (``overview_mm_per_px`` against the scans: :func:`overview_gate`)."""
-    P = options.parameter
-    options.integer(P("per_model", "PER_MODEL"), req.per_model, 6, max_per_model)
-    options.integer(P("template_px"), req.template_px, 9, 201)
-    # 1 would accept every match (a correlation is never above 1), 0 or below any noise
-    options.in_range(P("min_correlation"), req.min_correlation, 0.0, 1.0, open_low=True, open_high=True)
+    n = _check("per_model", options.integer, req.per_model, processing="PER_MODEL")
+    if not 6 <= n <= max_per_model:
+        raise InputError(f"per_model must be from 6 (the six von Gruber areas) to {max_per_model}, got "
+                         f"{req.per_model} ({options.shells('per_model', 'PER_MODEL')})")
+    _check("template_px", options.integer, req.template_px, 9, 201)
+    # 1 would accept no match (a correlation is never above 1), 0 or below any noise
+    _check("min_correlation", options.in_range, req.min_correlation, 0.0, 1.0, open_low=True, open_high=True)
     if req.overview_mm_per_px is not None:
-        options.positive(P("overview_mm", request_field="overview_mm_per_px"), req.overview_mm_per_px, "mm")
-    options.positive(P("max_array_mb"), req.max_array_mb, "MB")
+        _check("overview_mm_per_px", options.positive, req.overview_mm_per_px, "mm", flag="--overview-mm")
+    _check("max_array_mb", options.positive, req.max_array_mb, "MB")
     if not isinstance(req.id_prefix, str) or not req.id_prefix or any(c in req.id_prefix for c in ',"\n\r'):
-        raise InputError(f"{P('id_prefix')} must be a non-empty text without commas, quotes or line ends, "
-                         f"got {req.id_prefix!r}")
+        raise InputError(f"id_prefix must be a non-empty text without commas, quotes or line ends, got "
+                         f"{req.id_prefix!r} ({options.shells('id_prefix')})")
     check_out_table(req.out_table)
 
 
@@ -116,7 +121,7 @@ def overview_gate(half_mm: dict[str, tuple[float, float]], mm_per_px: float, sca
                   max_array_mb: float, given: bool) -> None:
     """The overviews' pixel: not finer than the scans' pixel when given (nothing to gain, only
     memory), and the overviews' arrays within the limit."""
-    flag = options.parameter("overview_mm", request_field="overview_mm_per_px")
+    flag = options.parameter("overview_mm_per_px", flag="--overview-mm")
     if given and mm_per_px < scan_px_mm * (1 - 1e-9):
         raise InputError(f"{flag} must be at least the scans' pixel on the photo ({scan_px_mm:.4g} mm): "
                          f"got {mm_per_px!r}; a finer overview only resamples the scan")
@@ -156,7 +161,7 @@ def resolution_gate(photo: str, scan_name: str, given_um: float | None, fitted_u
     if abs(off) > RESOLUTION_TOLERANCE:
         raise InputError(
             f"photo {photo!r}: the fiducial marks on {scan_name} give a scan pixel of {fitted_um:.3f} µm, "
-            f"{100 * off:+.1f} % from {options.parameter('scan_resolution_um', 'SCAN_RESOLUTION_UM')} "
+            f"{100 * off:+.1f} % from {options.parameter('scan_resolution_um', 'SCAN_RESOLUTION_UM')} = "
             f"{given_um:g} µm (more than {100 * RESOLUTION_TOLERANCE:g} % is not film shrinkage); "
             "give the right resolution or leave it out (estimated from the scan)")
 
