@@ -76,7 +76,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     t.add_argument("--min-correlation", type=float, default=0.7,
                    help="least correlation of a least-squares match, in (0, 1) (default 0.7)")
     t.add_argument("--overview-mm", type=float, help="pixel of the overviews that are matched (mm on the photo; "
-                   "default: 1/1000 of the format, at least 2 scan pixels; given: from a scan pixel to 1/100 of the format)")
+                   "default: 1/1000 of the format, at least 2 scan pixels; given: from a scan pixel to 1/100 of "
+                   "the format)")
     t.add_argument("--id-prefix", default="T", help="prefix of the new point ids (default T: T1, T2, …)")
     t.add_argument("--backend", default="auto", choices=["auto", "cv2", "numpy"],
                    help="auto: SIFT with OpenCV where it imports, else area-based matching in numpy")

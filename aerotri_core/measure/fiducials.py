@@ -37,7 +37,6 @@ from ..project.model import MarkShape
 from ..raster import RasterReader, open_raster
 from ..results.output import write_text_files
 from .correlate import POLARITIES
-from .gates import MAX_ARRAY_MB, check_fiducial_request, interior_gate, resolution_gate, size_gate
 from .fiducial_search import (
     Hypothesis,
     ScanSearch,
@@ -46,6 +45,7 @@ from .fiducial_search import (
     hypotheses,
     refine,
 )
+from .gates import MAX_ARRAY_MB, check_fiducial_request, interior_gate, resolution_gate, size_gate
 from .labelling import Labelling, decide, fine_in, fit_labelling, symmetric_group
 from .learn import Learned, LearnScan, TemplateClick, learn_kind, moved
 from .mark_looks import MarkLook, mark_groups, mark_outward_mm
@@ -532,7 +532,8 @@ def _measure_photo(photo: str, req: FiducialRequest, st: _Settings, looks: dict[
             raise InputError(
                 f"photo {photo!r}: fiducial mark(s) {', '.join(repr(m) for m in missing)} not found on "
                 f"{reader.path.name} (scan {lab.hypothesis.orientation}, template {name}, NCC ≥ {req.min_score}, "
-                f"search ± {req.search_mm:g} mm); check the template, the scan resolution, the orientation or the marks' calibrated coordinates")
+                f"search ± {req.search_mm:g} mm); check the template, the scan resolution, the orientation or the "
+                "marks' calibrated coordinates")
         io = fit_labelling(photo, cam, pts)
         resolution_gate(photo, reader.path.name, req.scan_resolution_um, 1000.0 * io.unit_mm())
         flagged = np.hypot(*io.residual_um.T) > req.threshold_um
