@@ -30,6 +30,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="fill the holes in the stereo area: interpolate, or from a DEM file (dem_fill.tif says how)")
     ap.add_argument("--fiducial-mask-mm", type=float, default=4.0, help="radius left out around each fiducial mark")
     ap.add_argument("--edge-mask-mm", type=float, default=1.0, help="width left out inside the format edge")
+    ap.add_argument("--max-output-mb", type=float, default=8192.0,
+                    help="refuse a DEM grid whose rasters would exceed this (MB, default 8192)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -49,7 +51,8 @@ def execute(args: argparse.Namespace) -> int:
 
     res = make_dem(DemRequest(project=args.project, solution=args.solution, out_dir=args.out, gsd_m=args.gsd,
                               models=args.models, method=args.method, fill=args.fill,
-                              fiducial_mask_mm=args.fiducial_mask_mm, edge_mask_mm=args.edge_mask_mm),
+                              fiducial_mask_mm=args.fiducial_mask_mm, edge_mask_mm=args.edge_mask_mm,
+                              max_output_mb=args.max_output_mb),
                    progress=show)
     if not args.quiet:
         lo, hi = res.height_range_m

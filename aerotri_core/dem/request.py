@@ -40,6 +40,8 @@ class DemRequest:
         lie outside it).
     :param backend: the matching backend for ``"sgm"`` (``matching_backend.get_backend``).
     :param tile_px: the side of a matching tile at the matching resolution (memory ∝ its square).
+    :param max_output_mb: the output grid's rasters (``OUTPUT_BYTES_PER_CELL`` a cell) are computed
+        before any work and refused above this many MB (a typo in ``gsd_m`` cannot fill a disk).
     :param progress: ``progress(fraction, message)``; ``cancel()`` → True stops the run
         (``Cancelled``, nothing written). The arguments of ``make_dem`` take precedence.
     """
@@ -55,6 +57,7 @@ class DemRequest:
     edge_mask_mm: float = 1.0
     backend: str = "auto"
     tile_px: int = 1024
+    max_output_mb: float = 8192.0
     progress: Callable[[float, str], None] | None = None
     cancel: Callable[[], bool] | None = None
 

@@ -103,6 +103,18 @@ def _nice(value: float) -> float:
 
 
 MASK_MAX_MM = 30.0  # fiducial_mask_mm and edge_mask_mm: at most this
+# dem.tif, dem_sigma.tif (float32), dem_count.tif (int32, a generous bound for its type), dem_fill.tif (byte)
+OUTPUT_BYTES_PER_CELL = 13
+
+
+def _size_gate(grid: GridSpec, r: DemRequest) -> None:
+    """The output grid's size before any work: refused above ``max_output_mb``."""
+    cells = grid.width * grid.height
+    mb = cells * OUTPUT_BYTES_PER_CELL / 2**20
+    if mb > r.max_output_mb:
+        raise InputError(f"the DEM grid of {grid.width} × {grid.height} cells ({grid.gsd_m:g} m, gsd (--gsd, "
+                         f"Processing GSD)) would write {mb:,.0f} MB, above the limit {r.max_output_mb:g} MB "
+                         "(max_output_mb (--max-output-mb)); give a coarser --gsd or raise the limit")
 
 
 def _check(r: DemRequest) -> None:
@@ -117,6 +129,8 @@ def _check(r: DemRequest) -> None:
     with options.known_as("edge_mask_mm"):
         options.in_range("edge_mask_mm", r.edge_mask_mm, 0.0, MASK_MAX_MM, "mm")
     options.integer("tile_px", r.tile_px, 128, 8192)
+    with options.known_as("max_output_mb"):
+        options.positive("max_output_mb", r.max_output_mb, "MB")
     options.one_of("backend", r.backend, ("auto", "cv2", "numpy"))
     if r.fill is not None and str(r.fill) != FILL_INTERPOLATE and not Path(r.fill).is_file():
         raise InputError(f"fill must be '{FILL_INTERPOLATE}' or a DEM file, got {str(r.fill)!r} (no such file)")
@@ -241,6 +255,7 @@ def _make(run: _Run, r: DemRequest, project, solution: RunFolder, photos, geomet
     lo, hi = allp.min(axis=0) - pad, allp.max(axis=0) + pad
     x0, y0 = math.floor(lo[0] / gsd) * gsd, math.ceil(hi[1] / gsd) * gsd
     grid = GridSpec(x0, y0, gsd, max(1, int(math.ceil((hi[0] - x0) / gsd))), max(1, int(math.ceil((y0 - lo[1]) / gsd))))
+    _size_gate(grid, r)
     sigma_orient = orientation_sigma_m(project, solution, geometries)
     if sigma_orient is None:
         warnings.append("the solution gives no σ_H of its points: the DEM's σ holds the matching and the "

@@ -32,6 +32,7 @@ OPTIONS = [
     (["--gsd", "0"], "gsd", "Processing GSD"),
     (["--gsd", "inf"], "gsd", "--gsd"),
     (["--gsd", "nan"], "gsd", "--gsd"),
+    (["--max-output-mb", "0"], "max_output_mb", "--max-output-mb"),
 ]
 
 
@@ -63,3 +64,13 @@ def test_images_without_photo(solved, tmp_path, capsys):
     proj.write_text(proj.read_text().replace('images = "scans/{photo}.tif"', 'images = "scans/1001.tif"'))
     refused(capsys, ["dem", str(proj), "--solution", str(tmp_path / "p" / "run"), "--out", str(tmp_path / "o")],
             "scans/1001.tif", "{photo}", "3 photos")
+
+
+def test_a_grid_too_big_is_refused_before_work(solved, tmp_path, capsys):
+    """--gsd 0.0001 (10¹¹ cells over a ~3 km strip): the output's size computed first and refused,
+    naming it, the option and the limit; no output folder. Under a limit of 0.001 MB the default GSD
+    is refused too (the gate counts the grid whatever the GSD)."""
+    base = ["dem", str(solved / "project.toml"), "--solution", str(solved / "run"), "--out", str(tmp_path / "o")]
+    refused(capsys, [*base, "--gsd", "0.0001"], "cells", "--gsd", "--max-output-mb", "8192 MB")
+    refused(capsys, [*base, "--max-output-mb", "0.001"], "cells", "above the limit 0.001 MB")
+    assert not (tmp_path / "o").exists()
