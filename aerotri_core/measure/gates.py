@@ -30,9 +30,9 @@ import numpy as np
 from .. import options
 from ..errors import InputError
 
-# A scan pixel given and the one the fiducials' spread gives may differ by film shrinkage and the
-# scanner's scale (≤ 0.5 %, Kraus, Photogrammetry vol. 1, §3.3: film deforms by 0.1–0.3 %) —
-# never by 3 %: beyond that the number given is wrong (a 12.5 µm scan called 12 µm is 4 % off).
+# A scan pixel given and the one the fiducials' spread gives differ by film shrinkage and the
+# scanner's scale — a few tenths of a percent (the reason an affine interior orientation is fitted),
+# never 3 %: beyond that the number given is wrong (a 12.5 µm scan called 12 µm is 4 % off).
 RESOLUTION_TOLERANCE = 0.03
 # A digital image is the sensor's pixel grid: its size in px must be the camera's image_size_px
 # (a converter that cuts a few rows is tolerated up to 1 %); 1 % of scale is already 0.5 mm at the

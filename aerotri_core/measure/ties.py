@@ -235,7 +235,7 @@ def merge_table(project: ScanProject, req: TieRequest, points: list[TiePoint]) -
     keep_rows = [r for r in old.rows if r.get("source", "") != AUTO or r["point"] in other_step]
     replaced = len(old.rows) - len(keep_rows)
     if not points and replaced and req.write:
-        raise InputError(f"no tie point passed (min_correlation {req.min_correlation:g}, --min-correlation): "
+        raise InputError(f"no tie point passed (min_correlation {req.min_correlation!r}, --min-correlation): "
                          f"writing would replace the {replaced} rows of earlier tie points in "
                          f"{(out or project.image_points_path).name} with none; nothing written")
     used = {r["point"] for r in keep_rows}
