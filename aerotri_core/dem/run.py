@@ -38,6 +38,7 @@ from ..atomic import staged
 from ..errors import Cancelled, InputError
 from ..geometry.crs import is_local
 from ..measure.matching_backend import get_backend
+from ..measure.scans import check_readable
 from ..project import CameraKind, read_project
 from ..raster import GridSpec, open_scan, png_bytes
 from ..report.dem import relief_rgb, write_dem_html
@@ -201,6 +202,7 @@ def make_dem(request: DemRequest, progress: Callable[[float, str], None] | None 
             path = project.image_path(p)
             if path is None or not path.is_file():
                 raise InputError(f"photo {p!r}: its scan {path} does not exist ([photos] images)")
+            check_readable(path, f"scan of photo {p}")  # permission denied, not "unknown format"
             scans[p] = open_scan(path, f"scan of photo {p}")
         return _make(run, r, project, solution, photos, geometries, scans, backend, method, warnings, t0)
     finally:

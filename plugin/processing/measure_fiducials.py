@@ -94,7 +94,8 @@ class MeasureFiducialsAlgorithm(AerotriAlgorithm):
                                                        self.tr("Template from a clicked mark (PHOTO:MARK:X,Y)"),
                                                        optional=True))
         self.addParameter(QgsProcessingParameterNumber(self.MARK_SIZE_MM, self.tr("Mark size (mm)"),
-                                                       QgsProcessingParameterNumber.Double, 2.0, minValue=0.1))
+                                                       QgsProcessingParameterNumber.Double, 2.0, minValue=0.2,
+                                                       maxValue=20.0))
         self.addParameter(QgsProcessingParameterNumber(self.THRESHOLD_UM, self.tr("Flag residuals above (µm)"),
                                                        QgsProcessingParameterNumber.Double, 10.0, minValue=0.001))
         self.addParameter(QgsProcessingParameterNumber(self.SCAN_RESOLUTION_UM,

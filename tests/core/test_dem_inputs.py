@@ -74,3 +74,21 @@ def test_a_grid_too_big_is_refused_before_work(solved, tmp_path, capsys):
     refused(capsys, [*base, "--gsd", "0.0001"], "cells", "--gsd", "--max-output-mb", "8192 MB")
     refused(capsys, [*base, "--max-output-mb", "0.001"], "cells", "above the limit 0.001 MB")
     assert not (tmp_path / "o").exists()
+
+
+def test_an_unreadable_scan_is_permission_denied(solved, tmp_path, capsys, monkeypatch):
+    """As in test_measure_inputs: "permission denied" naming the scan (as root the permission test
+    is made to fail for that file, root reading everything)."""
+    import os
+
+    scan = solved / "scans" / "1002.tif"
+    if os.geteuid() == 0:
+        real = os.access
+        monkeypatch.setattr(os, "access", lambda p, m, *a, **k: False if str(p) == str(scan) else real(p, m))
+    scan.chmod(0)
+    try:
+        refused(capsys, ["dem", str(solved / "project.toml"), "--solution", str(solved / "run"), "--out",
+                         str(tmp_path / "o")], str(scan), "permission denied")
+    finally:
+        scan.chmod(0o644)
+    assert not (tmp_path / "o").exists()
