@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from contextlib import contextmanager
 
 from .errors import InputError
 
@@ -81,3 +82,28 @@ def one_of(name: str, value, choices: Iterable[str]) -> str:
     if value not in options:
         raise InputError(f"{name} must be one of {', '.join(options)}, got {value!r}")
     return str(value)
+
+
+
+def shells(field: str, processing: str | None = None, flag: str | None = None) -> str:
+    """How both shells know a request field: its CLI flag and its Processing parameter
+    (``shells("min_score", "MIN_SCORE")`` → ``--min-score, Processing MIN_SCORE``); ``flag`` where it is
+    not the field's name (``overview_mm_per_px``: ``--overview-mm``); a field without a Processing
+    parameter is named by its flag alone."""
+    cli = flag or "--" + field.replace("_", "-")
+    return cli + (f", Processing {processing}" if processing else "")
+
+
+def parameter(field: str, processing: str | None = None, flag: str | None = None) -> str:
+    """A request field for a message's prose: ``min_correlation (--min-correlation)``."""
+    return f"{field} ({shells(field, processing, flag)})"
+
+
+@contextmanager
+def known_as(field: str, processing: str | None = None, flag: str | None = None):
+    """Checks of ``field`` inside the block: an ``InputError`` gets both shells' names appended
+    (``… got 1.5 (--min-correlation)``)."""
+    try:
+        yield
+    except InputError as exc:
+        raise InputError(f"{exc} ({shells(field, processing, flag)})") from None
