@@ -136,6 +136,23 @@ def layer_node_centre(name: str) -> list[int] | None:
     return [p.x(), p.y()]
 
 
+def collapsed_ancestor(name: str) -> str | None:
+    """The name of the outermost collapsed group above the layer ``name``; None when its row shows."""
+    view = iface_().layerTreeView()
+    root = QgsProject.instance().layerTreeRoot()
+    nodes = [n for n in root.findLayers() if n.name() == name]
+    if not nodes:
+        return None
+    chain, parent = [], nodes[0].parent()
+    while parent is not None and parent is not root:
+        chain.append(parent)
+        parent = parent.parent()
+    for group in reversed(chain):
+        if not view.isExpanded(view.layerTreeModel().node2index(group)):
+            return group.name()
+    return None
+
+
 def iface_():
     return qgis.utils.iface
 

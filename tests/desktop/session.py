@@ -412,7 +412,16 @@ class Session:
     # --- 11. a point's type edited, solved again -----------------------------------------------------------
     def edit_and_solve_again(self) -> None:
         d = self.d
+        for _ in range(3):  # open the groups above 'ground points' (QGIS had collapsed the results' group)
+            group = self.ask("result = collapsed_ancestor('ground points')")
+            if group is None:
+                break
+            self.numbers["expanded_a_collapsed_group"] = group
+            d.click(*self.ask(f"result = layer_node_centre({group!r})"))
+            d.key("Right")  # the Layers panel is a tree: → opens the group
         d.click(*self.ask("result = layer_node_centre('ground points')"))
+        if self.ask("result = iface.activeLayer().name() if iface.activeLayer() else None") != "ground points":
+            raise SystemExit("the click on 'ground points' in the Layers panel did not select it")
         d.key("F6")
         table = "top('QgsAttributeTableDialog')"
         d.wait_for(f"result = {table} is not None", timeout=30)
