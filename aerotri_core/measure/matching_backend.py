@@ -4,9 +4,10 @@ Everything in ``aerotri_core.measure`` that could use OpenCV goes through a :cla
 both implementations return the same records (numpy arrays of the same shapes and meanings),
 so the callers never ask which one they got.
 
-* ``ncc(image, template)`` — the normalised cross-correlation surface (``TM_CCOEFF_NORMED``
-  in OpenCV; numpy: FFT correlation of the zero-mean template and box sums of the image by
-  summed-area tables, Lewis 1995, "Fast normalized cross-correlation", Vision Interface).
+* ``ncc(image, template, mask=None)`` — the normalised cross-correlation surface
+  (``TM_CCOEFF_NORMED`` in OpenCV; numpy: FFT correlation of the zero-mean template and box sums
+  of the image by summed-area tables, Lewis 1995, "Fast normalized cross-correlation", Vision
+  Interface); with a mask, over the masked pixels only (both backends: numpy, Padfield 2012).
 * ``features(image, max_n)`` — keypoints and descriptors: SIFT (Lowe 2004, "Distinctive image
   features from scale-invariant keypoints", IJCV 60(2)) with OpenCV; None with numpy (the
   tie-point matcher then matches by area at predicted positions, see ``ties``).
@@ -16,6 +17,11 @@ so the callers never ask which one they got.
   Bolles 1981) on the normalised 8-point algorithm (Hartley 1997, "In defense of the
   eight-point algorithm", IEEE PAMI 19(6)), inliers by the Sampson distance (Hartley &
   Zisserman 2003, eq. 11.9). OpenCV's ``findFundamentalMat(FM_RANSAC)`` or the numpy version.
+
+* ``stereo_sgbm(backend, left, right, num_disparities)`` — dense disparities of a rectified pair
+  by OpenCV's semi-global block matching (``cv2.StereoSGBM``; Hirschmüller 2008, "Stereo
+  processing by semiglobal matching and mutual information", IEEE PAMI 30(2)); None with the
+  numpy backend, whose callers match by their own correlation (``aerotri_core.dem.matching``).
 
 ``get_backend("auto")`` gives the cv2 backend where ``cv2`` imports (Debian's python3-opencv
 4.6 has SIFT) unless the environment variable ``AEROTRI_NO_CV2`` is set to a non-empty value;
@@ -62,15 +68,21 @@ class Backend:
     has_features = False
 
     # -- correlation ---------------------------------------------------------------------
-    def ncc(self, image: np.ndarray, template: np.ndarray) -> np.ndarray:
+    def ncc(self, image: np.ndarray, template: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Normalised cross-correlation of ``template`` (h × w) at every position where it lies
         inside ``image`` (H × W): an (H − h + 1) × (W − w + 1) array in [−1, 1]; element (r, c)
-        is the template's top-left corner at image pixel (c, r). Flat image parts give 0."""
+        is the template's top-left corner at image pixel (c, r). Flat image parts give 0.
+
+        With ``mask`` (h × w, True where the template counts) only those pixels enter the means,
+        the variances and the product (masked NCC: the sums over the mask by correlations with
+        the mask, Padfield 2012, "Masked object registration in the Fourier domain", IEEE TIP 21(5))."""
         img = np.asarray(image, dtype=np.float64)
         t = np.asarray(template, dtype=np.float64)
         h, w = t.shape
         if img.shape[0] < h or img.shape[1] < w:
             raise InputError(f"correlation: the window {img.shape} is smaller than the template {t.shape}")
+        if mask is not None and not np.asarray(mask, bool).all():
+            return _masked_ncc(img, t, np.asarray(mask, bool))
         t = t - t.mean()
         t_norm = float(np.sqrt((t * t).sum()))
         num = fftconvolve(img, t[::-1, ::-1], mode="valid")
@@ -129,7 +141,9 @@ class Cv2Backend(Backend):
     def __init__(self, cv2):
         self.cv2 = cv2
 
-    def ncc(self, image: np.ndarray, template: np.ndarray) -> np.ndarray:
+    def ncc(self, image: np.ndarray, template: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        if mask is not None and not np.asarray(mask, bool).all():
+            return super().ncc(image, template, mask)  # the same masked NCC as numpy's
         img = np.ascontiguousarray(image, dtype=np.float32)
         t = np.ascontiguousarray(template, dtype=np.float32)
         if img.shape[0] < t.shape[0] or img.shape[1] < t.shape[1]:
@@ -138,8 +152,11 @@ class Cv2Backend(Backend):
             return np.zeros((img.shape[0] - t.shape[0] + 1, img.shape[1] - t.shape[1] + 1))
         out = self.cv2.matchTemplate(img, t, self.cv2.TM_CCOEFF_NORMED).astype(np.float64)
         # OpenCV gives large values where the image window is flat; the numpy definition gives 0
-        s = _box_sums(img.astype(np.float64), *t.shape)
-        s2 = _box_sums(img.astype(np.float64) ** 2, *t.shape)
+        # (the window sums from OpenCV's integral images: the same sums as _box_sums, in C)
+        si, sq = self.cv2.integral2(np.ascontiguousarray(image, dtype=np.float64))
+        h, w = t.shape
+        s = si[h:, w:] - si[:-h, w:] - si[h:, :-w] + si[:-h, :-w]
+        s2 = sq[h:, w:] - sq[:-h, w:] - sq[h:, :-w] + sq[:-h, :-w]
         flat = (s2 - s * s / t.size) <= 1e-6 * t.size
         out[flat | ~np.isfinite(out)] = 0.0
         return np.clip(out, -1.0, 1.0)
@@ -181,6 +198,57 @@ class Cv2Backend(Backend):
         # the same inlier rule as numpy: Sampson distance below the threshold
         inl &= sampson_distance(f, x1, x2) < threshold
         return f, inl
+
+
+SGBM_INVALID = np.float32(np.nan)
+
+
+def stereo_sgbm(backend: Backend, left: np.ndarray, right: np.ndarray, num_disparities: int, block_size: int = 5,
+                uniqueness_ratio: int = 10, speckle_window_px: int = 100, speckle_range_px: int = 2
+                ) -> np.ndarray | None:
+    """Disparities (h × w float32, px; NaN where none) of the left image of a rectified pair:
+    left pixel (r, c) is right pixel (r, c − d), d in [0, ``num_disparities``) (a multiple of 16),
+    to 1/16 px. OpenCV's own left–right check is off (callers make theirs); P1 = 8·b², P2 = 32·b²
+    (OpenCV's recommended smoothness for one channel, block b). None with the numpy backend.
+
+    :param left, right: the rectified images, grey values 0…255 (h × w, same shape).
+    """
+    if not isinstance(backend, Cv2Backend):
+        return None
+    cv2 = backend.cv2
+    if num_disparities <= 0 or num_disparities % 16:
+        raise InputError(f"stereo_sgbm: num_disparities must be a positive multiple of 16, got {num_disparities}")
+    b = int(block_size)
+    matcher = cv2.StereoSGBM_create(minDisparity=0, numDisparities=int(num_disparities), blockSize=b,
+                                    P1=8 * b * b, P2=32 * b * b, disp12MaxDiff=-1, preFilterCap=63,
+                                    uniquenessRatio=int(uniqueness_ratio), speckleWindowSize=int(speckle_window_px),
+                                    speckleRange=int(speckle_range_px), mode=cv2.STEREO_SGBM_MODE_SGBM)
+    lu8 = np.ascontiguousarray(np.clip(np.rint(left), 0, 255), dtype=np.uint8)
+    ru8 = np.ascontiguousarray(np.clip(np.rint(right), 0, 255), dtype=np.uint8)
+    raw = matcher.compute(lu8, ru8)  # int16, 16 × d; (minDisparity − 1) · 16 where none
+    d = raw.astype(np.float32) / 16.0
+    d[raw < 0] = SGBM_INVALID
+    return d
+
+
+def _masked_ncc(img: np.ndarray, t: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """NCC over the mask only (see ``Backend.ncc``): three correlations with the mask's shape."""
+    m = mask.astype(np.float64)
+    n = float(m.sum())
+    if n < 3:
+        raise InputError("correlation: the template's mask holds fewer than 3 pixels")
+    tm = t[mask].mean()
+    tc = np.where(mask, t - tm, 0.0)
+    t_norm = float(np.sqrt((tc * tc).sum()))
+    num = fftconvolve(img, tc[::-1, ::-1], mode="valid")
+    s1 = fftconvolve(img, m[::-1, ::-1], mode="valid")
+    s2 = fftconvolve(img * img, m[::-1, ::-1], mode="valid")
+    var = s2 - s1 * s1 / n
+    den = np.sqrt(np.maximum(var, 0.0)) * t_norm
+    scale = max(1.0, float(np.abs(img).max()) ** 2 * n)  # FFT round-off of the sums, relative to their size
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where((den > 1e-9 * max(1.0, t_norm)) & (var > 1e-10 * scale), num / den, 0.0)
+    return np.clip(out, -1.0, 1.0)
 
 
 def _box_sums(a: np.ndarray, h: int, w: int) -> np.ndarray:
