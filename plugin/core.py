@@ -52,6 +52,15 @@ def replace_control(project, rows, source: str, numbers=None):
 
 
 write_outputs = _core.write_outputs
+
+
+def commit_outputs(folder, out_dir):
+    """Move the files ``write_outputs`` wrote into ``folder`` into ``out_dir`` as one step, under
+    the folder's lock, the other output names of an earlier run removed (one solution per folder:
+    aerotri_core.results.output.commit_outputs). :raises AerotriError: names the folder."""
+    return module("results.output").commit_outputs(folder, out_dir)
+
+
 #: table name -> the columns of its CSV file, in order (docs/format.md §4)
 COLUMNS: dict[str, list[str]] = importlib.import_module(f"{CORE_MODULE}.solution").COLUMNS
 
@@ -159,8 +168,8 @@ def read_scan_project(path):
 
 
 def measure_api():
-    """``aerotri_core.measure``: FiducialRequest/measure_fiducials, TieRequest/match_tie_points,
-    PredictRequest/predict_point, template_from_scan."""
+    """``aerotri_core.measure``: FiducialRequest/measure_fiducials, TemplateClick/learn_from_click,
+    TieRequest/match_tie_points, PredictRequest/predict_point."""
     return module("measure")
 
 
@@ -190,22 +199,33 @@ def run_folder_from_solution(solution, project):
     return module("results.run_folder").run_folder_from_solution(solution, project)
 
 
-def clicked_template_px(mark_size_mm, resolution_um) -> int:
-    """The side (scan px) of the template cut around a clicked mark (measure.clicked_mark)."""
-    return module("measure.clicked_mark").clicked_template_px(mark_size_mm, resolution_um)
+def read_auto_control(project_path) -> list:
+    """The automatic control of a project (``source = auto`` rows) with its image positions, states
+    and reasons (georef.read_auto_control): what the comparator's review shows."""
+    return module("georef").read_auto_control(project_path)
+
+
+def decide_auto_control(project_path, accept=(), reject=()):
+    """A person's verdict on automatic control points: accepted ``use = 1``, rejected ``use = 0``,
+    both become a person's rows (georef.decide_auto_control). :raises InputError."""
+    return module("georef").decide_auto_control(project_path, accept, reject)
 
 
 def measure_choices() -> dict:
     """The choices the comparator offers, as the core defines them: ``template_styles``,
     ``point_types`` (control types a measured point can get), ``mark_size_mm``, ``threshold_um``
-    (defaults of ``FiducialRequest``), ``per_model`` (of ``TieRequest``), ``orientations``."""
+    (defaults of ``FiducialRequest``), ``per_model`` (of ``TieRequest``), ``orientations``, and
+    ``templates`` (FiducialRequest's default ``None`` first, ``"learn"``, the styles)."""
     import dataclasses
 
     measure = measure_api()
     fid = {f.name: f.default for f in dataclasses.fields(measure.FiducialRequest)}
     tie = {f.name: f.default for f in dataclasses.fields(measure.TieRequest)}
     templates = module("measure.templates")
-    return {"template_styles": tuple(templates.STYLES), "orientations": tuple(templates.ORIENTATIONS),
+    # the templates a detection can use: None (the request's default: the camera's
+    # [camera.fiducial_mark], else learned from the scans), "learn", then the command line's styles
+    return {"templates": (fid["template"], "learn", *templates.STYLES),
+            "template_styles": tuple(templates.STYLES), "orientations": tuple(templates.ORIENTATIONS),
             "point_types": tuple(module("measure.record").POINT_TYPES[:4]), "mark_size_mm": float(fid["mark_size_mm"]),
             "threshold_um": float(fid["threshold_um"]), "per_model": int(tie["per_model"])}
 
@@ -262,8 +282,10 @@ __all__ = [
     "apply_edits", "colours", "control_types", "dumps_toml", "natural_key", "observation_use", "residual_vectors",
     "import_project", "load_document", "missing_dependency", "module", "photos_in_image_points", "read_fiducials_mm",
     "read_project", "relative_path", "replace_control", "run", "solve", "with_absolute_paths", "write_outputs",
+    "commit_outputs",
     "write_project_toml", "open_scan", "read_scan_project", "measure_api", "record_point",
-    "write_fiducial_table", "image_point_rows", "record_request", "clicked_template_px", "measure_choices",
+    "write_fiducial_table", "image_point_rows", "record_request", "measure_choices",
     "nice_factor", "new_project", "new_project_request", "certificate", "read_distortion_table", "scan_files",
-    "control_rows", "backup_table", "crs_wkt", "run_folder_from_solution",
+    "control_rows", "backup_table", "crs_wkt", "run_folder_from_solution", "read_auto_control",
+    "decide_auto_control",
 ]

@@ -223,7 +223,7 @@ def rectify(left: PhotoGeometry, right: PhotoGeometry, mask_left: FormatMask, ma
         seen |= finite & inside_polygon(edge_r, xy_l[:, 0] - np.where(finite, p, 0.0), xy_l[:, 1])
     if seen.sum() < 4:
         raise InputError(f"model {name}: the photos {left.photo} and {right.photo} do not overlap on the ground "
-                         f"between {h_lo_m:.1f} and {h_hi_m:.1f} m; give pairs of overlapping photos (--models)")
+                         f"between {h_lo_m:.1f} and {h_hi_m:.1f} m; give pairs of overlapping photos (the models)")
     # the overlap's box, one grid step larger (clipped to the left format's box)
     xs, ys = xy_l[seen, 0], xy_l[seen, 1]
     step = 1.5 * max(np.ptp(xy_l[:, 0]), np.ptp(xy_l[:, 1])) / (REGION_GRID - 1)

@@ -137,7 +137,7 @@ def check_model(m: StereoModel) -> None:
                          "solution's heights and vertical reference")
     if m.overlap <= 0:
         raise InputError(f"model {m.name}: the photos {m.left} and {m.right} do not overlap on the ground; "
-                         "give pairs of overlapping photos (--models)")
+                         "give pairs of overlapping photos (the models)")
     if m.base_height < MIN_BASE_HEIGHT:
         raise InputError(f"model {m.name} is too weak: base/height {m.base_height:.3f} (base {m.base_m:.1f} m, "
                          f"height {m.height_m:.1f} m) is below {MIN_BASE_HEIGHT}; a matching error of one pixel "

@@ -215,8 +215,10 @@ def decide_auto_control(project_path, accept=(), reject=(), reason: str = "rejec
     """A person's verdict on automatic control points (the comparator dock's accept and reject):
     each point's control row and image-point rows become a person's (``source = manual``), so that
     a later ``measure control`` keeps them as they are and ``measure ties`` leaves them alone;
-    accepted: ``use = 1``, the reason cleared; rejected: ``use = 0`` (control and image rows) with
-    ``reason``. Moving a point is ``measure.record.record_point`` (its rows become ``manual`` too).
+    accepted: ``use = 1``, the reason cleared (a point the step had rejected as a whole gets its
+    image rows back in use; an accepted point's single observations switched off stay off);
+    rejected: ``use = 0`` (control and image rows) with ``reason``. Moving a point is
+    ``measure.record.record_point`` (its rows become ``manual`` too).
     Both tables are written atomically, nothing when nothing changes.
 
     :raises InputError: a point that is not automatic control of the project, or one in both lists.
@@ -242,6 +244,9 @@ def decide_auto_control(project_path, accept=(), reject=(), reason: str = "rejec
     if not accept and not reject:
         return Decisions([], [], [])
     verdict = {p: True for p in accept} | {p: False for p in reject}
+    # a point the step had rejected as a whole has every image row off for that reason alone
+    # (table_texts: use = o.use and p.use): a person accepting it turns them on again
+    was_off = {r["point"] for r in c_rows if r["point"] in verdict and r.get("use", "") == "0"}
     for r in c_rows:
         if r["point"] in verdict and r.get("source", "") == _AUTO:
             ok = verdict[r["point"]]
@@ -251,6 +256,8 @@ def decide_auto_control(project_path, accept=(), reject=(), reason: str = "rejec
             r["source"] = "manual"
             if not verdict[r["point"]]:
                 r["use"] = "0"
+            elif r["point"] in was_off:
+                r["use"] = "1"
     files: dict[Path, dict[str, str]] = {}
     files.setdefault((base / ctrl).parent, {})[(base / ctrl).name] = _csv(_with(c_cols, CONTROL_ADDED), c_rows)
     files.setdefault((base / meas).parent, {})[(base / meas).name] = _csv(_with(i_cols, IMAGE_ADDED), i_rows)

@@ -27,7 +27,7 @@ from ..raster import open_raster, sample
 class ConstantSurface:
     def __init__(self, height_m: float):
         if not np.isfinite(height_m):
-            raise InputError(f"the constant terrain height (height_m) must be a number of metres, got {height_m!r}")
+            raise InputError(f"the constant terrain height must be a finite number of metres, got {height_m!r}")
         self.height_m = float(height_m)
         self.description = f"a constant height of {self.height_m:g} m"
 

@@ -173,7 +173,7 @@ def orthorectify(request: OrthoRequest, progress: Callable[[float, str], None] |
     if r.block_px <= 0 or r.block_px % TILE_PX:
         raise InputError(f"block_px must be a positive multiple of {TILE_PX}, got {r.block_px}")
     if r.gsd_m is not None and not (r.gsd_m > 0 and math.isfinite(r.gsd_m)):
-        raise InputError(f"--gsd must be a positive number of metres, got {r.gsd_m!r}")
+        raise InputError(f"gsd must be a positive number of metres, got {r.gsd_m!r}")
     if not (r.per_photo or r.mosaic):
         raise InputError("nothing to write: ask for the photos' orthophotos, the mosaic, or both")
     run = _Run(r, progress, cancel)
@@ -183,7 +183,7 @@ def orthorectify(request: OrthoRequest, progress: Callable[[float, str], None] |
     if r.photos:
         unknown = [p for p in r.photos if p not in oriented]
         if unknown:
-            raise InputError(f"--photos: {', '.join(unknown)} not in the solution {r.solution} "
+            raise InputError(f"photos: {', '.join(unknown)} not in the solution {r.solution} "
                              f"(solved photos: {', '.join(list(oriented)[:10])})")
         photos = [p for p in project.photos if p in set(r.photos)]
     else:
@@ -318,7 +318,7 @@ def _check_coverage(surface, rings: dict[str, np.ndarray], dem) -> None:
             short.append(f"{p} ({frac:.0%} uncovered)")
     if short:
         raise InputError(f"the DEM {dem} does not cover the photos: {', '.join(short)}; give a DEM over the whole "
-                         "block (in any CRS), or --height")
+                         "block (in any CRS), or a constant height")
 
 
 def _inside(ring: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ Stages and the share of the progress bar each gets (the bar never reads 100 % be
 =========================  =======  ==========================================================
 read, solve (the core)     0–60 %   the core's own stage-weighted progress, scaled
 residual vectors           60–62 %  ``results.residual_vectors`` (core geometry)
-output files               62–85 %  ``write_outputs`` into a private folder, moved into place
+output files               62–85 %  ``write_outputs`` into a private folder, ``commit_outputs``
 GeoPackage                 85–99 %  every result layer with its style, staged beside the target
 layers                     100 %    on the GUI thread (``finished``): the group replaced
 =========================  =======  ==========================================================
@@ -18,7 +18,6 @@ feature. A cancelled run writes nothing into the output folder and adds nothing 
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 import threading
@@ -32,6 +31,7 @@ from qgis.PyQt.QtCore import QCoreApplication, pyqtSignal
 from ..core import (
     AerotriError,
     Cancelled,
+    commit_outputs,
     control_types,
     crs_wkt,
     load_document,
@@ -149,7 +149,8 @@ class TriangulationTask(QgsTask):
     # --- stages -----------------------------------------------------------------------------
     def _write_outputs(self, solution) -> list:
         """``write_outputs`` into a private folder on a helper thread, polled for cancel; then the
-        files moved into ``out_dir`` (each with os.replace)."""
+        files moved into ``out_dir`` by the core's ``commit_outputs`` (one step under the folder's lock;
+        the output files of an earlier run that this one does not write are removed)."""
         out = Path(self.out_dir)
         out.mkdir(parents=True, exist_ok=True)
         private = Path(tempfile.mkdtemp(prefix=".aerotri-plugin-", dir=out))
@@ -181,12 +182,10 @@ class TriangulationTask(QgsTask):
             shutil.rmtree(private, ignore_errors=True)
             raise box["error"]
         self._check_or_discard(private)
-        moved = []
-        for path in sorted(private.iterdir()):
-            os.replace(path, out / path.name)
-            moved.append(out / path.name)
-        shutil.rmtree(private, ignore_errors=True)
-        return moved
+        try:  # one solution per folder, under the folder's lock (the core's commit, as the command line's)
+            return commit_outputs(private, out)
+        finally:
+            shutil.rmtree(private, ignore_errors=True)
 
     def _check_or_discard(self, folder: Path) -> None:
         if self.isCanceled():

@@ -74,9 +74,7 @@ class DemAlgorithm(AerotriAlgorithm):
         )
 
     def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name
-        self.addParameter(QgsProcessingParameterFile(
-            self.PROJECT, self.tr("Project file (TOML)"), behavior=QgsProcessingParameterFile.File,
-            fileFilter=self.tr("aerotri project (*.toml);;All files (*.*)")))
+        self.add_project_parameter()
         self.addParameter(QgsProcessingParameterFile(
             self.SOLUTION, self.tr("Solution folder (a run's outputs, e.g. aerotri:triangulate OUTPUT_FOLDER)"),
             behavior=QgsProcessingParameterFile.Folder))
@@ -153,6 +151,7 @@ class DemAlgorithm(AerotriAlgorithm):
             details = QgsProcessingContext.LayerDetails(name, project, output)
             details.setPostProcessor(post)
             context.addLayerToLoadOnCompletion(str(path), details)
+        self.linked = (os.path.abspath(str(request.project)), None)
         return {self.OUTPUT_FOLDER: out, self.OUTPUT_DEM: str(res.dem), self.OUTPUT_SIGMA: str(res.sigma),
                 self.OUTPUT_COUNT: str(res.count), self.OUTPUT_REPORT: str(res.html), "GSD_M": res.gsd_m,
                 "COVERAGE": res.coverage, "SIGMA_MEDIAN_M": res.sigma_median_m}

@@ -102,15 +102,13 @@ def write_gpkg_styles(path: str, styles: Mapping[str, tuple[str, str]], descript
         ds = None  # noqa: F841 - closes the file
 
 
-def save_style_of_output(layer: QgsVectorLayer) -> None:
-    """A loaded Processing output from a GeoPackage: its style as the file's default style too."""
-    if layer.providerType() == "ogr" and layer.source().split("|")[0].lower().endswith(".gpkg"):
-        layer.saveStyleToDatabase(STYLE_NAME, "aerotri", True, "")
-
-
 class StylePostProcessor(QgsProcessingLayerPostProcessorInterface):
-    """Applies a ``resources/styles`` .qml to a Processing output layer once QGIS has loaded it
-    (and keeps it in the layer's GeoPackage)."""
+    """Applies a ``resources/styles`` .qml to a Processing output layer once QGIS has loaded it.
+
+    The style is not saved into the layer's GeoPackage here: the algorithm has written it there
+    once already, with OGR (``write_gpkg_styles``, ``AerotriAlgorithm._store_styles``); a second
+    write through ``saveStyleToDatabase`` over the same style name can ask a modal question in
+    QGIS 3.22 and hang a headless run."""
 
     _alive: list = []  # Processing keeps only a raw pointer: keep the Python objects alive
 
@@ -125,7 +123,6 @@ class StylePostProcessor(QgsProcessingLayerPostProcessorInterface):
         if not apply_style(layer, self.style, self.present):
             feedback.pushInfo(tr("aerotri: could not apply the {style} style").format(style=self.style))
             return
-        save_style_of_output(layer)
 
     @classmethod
     def create(cls, style: str, present: Iterable[str] | None = None) -> StylePostProcessor:

@@ -200,6 +200,21 @@ def test_a_persons_verdict_makes_the_rows_a_persons(tmp_path):
     assert img["R1"]["source"] == img["R2"]["source"] == "manual" and img["R2"]["use"] == "0"
     # a later run of measure control keeps them: they are not its rows any more
     assert read_tables(path).replaced_points == {"R3"}
+    # a point the step rejected as a whole (its rows all off), accepted by a person: its rows on again;
+    # an accepted point's single observation the step switched off stays off
+    pts = [AutoControlPoint("R4", np.array([500104.0, 4427700.0, 221.5]), np.array([0.3, 0.3, 1.0]), False,
+                            "RANSAC", {"1001": AutoObservation("1001", (14.0, 20.0), True),
+                                       "1002": AutoObservation("1002", (15.0, 21.0), True)}),
+           AutoControlPoint("R5", np.array([500105.0, 4427700.0, 221.5]), np.array([0.3, 0.3, 1.0]), True, "",
+                            {"1001": AutoObservation("1001", (16.0, 20.0), True),
+                             "1002": AutoObservation("1002", (17.0, 21.0), False)})]
+    write_tables(read_tables(path), pts)
+    assert {(o.photo, o.use) for o in read_auto_control(path)[0].observations.values()} == {("1001", False),
+                                                                                         ("1002", False)}
+    decide_auto_control(path, accept=["R4", "R5"])
+    img = {(r["point"], r["photo"]): r["use"] for r in csv.DictReader(open(path.parent / "image_points.csv"))
+           if r["point"] in ("R4", "R5")}
+    assert img == {("R4", "1001"): "1", ("R4", "1002"): "1", ("R5", "1001"): "1", ("R5", "1002"): "0"}
 
 
 def test_the_reference_is_brought_into_the_project_crs_and_to_the_scans_pixel(tmp_path):

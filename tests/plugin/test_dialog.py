@@ -105,6 +105,30 @@ def test_method_override_bundle(plugin, iface, qtbot, sample_project, cli_bundle
     assert len(warnings) <= 1
 
 
+def test_the_output_folder_holds_one_solution(plugin, iface, qtbot, sample_project, tmp_path):
+    """The dialog's outputs are committed by the core (results.output.commit_outputs): a strip run
+    after a bundle run into the same folder removes the bundle's cameras.csv, keeps the user's own
+    files, and the folder lists what report.json says the run wrote."""
+    import json
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine\n")
+    for method, cameras in (("bundle", True), ("strip", False)):
+        clear_messages(iface)
+        dialog = open_dialog(plugin)
+        dialog.project_file.setFilePath(str(sample_project))
+        dialog.output_dir.setFilePath(str(out))
+        dialog.method.setCurrentIndex(dialog.method.findData(method))
+        assert click_run(dialog, qtbot) is True, dialog.controller.last_error
+        report = json.loads((out / "report.json").read_text())
+        assert (out / "cameras.csv").is_file() is cameras, method
+        names = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+        assert names == sorted([*report["files"], "notes.txt"]), (method, names, report["files"])
+    assert (out / "notes.txt").read_text() == "mine\n"
+    assert not [p for p in out.iterdir() if p.name.startswith(".aerotri-plugin-")]  # the private folder is gone
+
+
 def test_cancel_adds_nothing(plugin, iface, qtbot, sample_project, monkeypatch):
     """Cancel clicked while the task runs: the core stops at its next check, nothing is added.
     The worker waits at its first progress report until the click has been handled (the

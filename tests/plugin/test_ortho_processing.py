@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 from plugin_helpers import REPO, core_env
 from qgis.core import QgsProcessingException, QgsProject, QgsRasterLayer
 from test_processing import run_qgis_process
@@ -123,12 +124,30 @@ def test_processing_run_mosaic_against_truth_loaded_and_seen(plugin, rendered, t
 
 def test_processing_errors_are_the_core_message(plugin, rendered, tmp_path):
     import processing
+    from osgeo import gdal, osr
 
-    with pytest.raises(QgsProcessingException, match="not in the solution"):
+    with pytest.raises(QgsProcessingException, match="not in the solution") as photos:
         processing.run("aerotri:orthorectify", {"PROJECT": str(rendered / "project.toml"),
                                                 "SOLUTION": str(rendered / "run"), "PHOTOS": "1001, 9999",
                                                 "OUTPUT_FOLDER": str(tmp_path / "o")})
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+    # a DEM beside the block, not under it: the message offers the constant height, not a command-line flag
+    e0, n0 = (float(v) for v in (rendered / "truth_photos.csv").read_text().splitlines()[1].split(",")[1:3])
+    dem = tmp_path / "away.tif"
+    ds = gdal.GetDriverByName("GTiff").Create(str(dem), 8, 8, 1, gdal.GDT_Float32)
+    ds.SetGeoTransform((e0 + 50_000.0, 10.0, 0.0, n0 + 50_000.0, 0.0, -10.0))
+    srs = osr.SpatialReference()  # the rendered project's own CRS
+    srs.SetFromUserInput(str(tomllib.loads((rendered / "project.toml").read_text())["project"]["crs"]))
+    ds.SetProjection(srs.ExportToWkt())
+    ds.GetRasterBand(1).Fill(100.0)
+    ds = None
+    with pytest.raises(QgsProcessingException, match="does not cover the photos") as cover:
+        processing.run("aerotri:orthorectify", {"PROJECT": str(rendered / "project.toml"),
+                                                "SOLUTION": str(rendered / "run"), "DEM": str(dem),
+                                                "OUTPUT_FOLDER": str(tmp_path / "o2")})
+    assert "constant height" in str(cover.value)
+    for message in (str(photos.value), str(cover.value)):  # flags the user never typed (--photos, --height)
+        assert "--" not in message, message
 
 
 @pytest.fixture(scope="module")

@@ -53,6 +53,8 @@ def test_the_choices_are_the_cores():
 
     s = ComparatorSession()
     assert s.choices["template_styles"] == STYLES
+    assert s.choices["templates"] == (FiducialRequest("x").template, "learn", *STYLES) and \
+        s.choices["templates"][0] is None  # the core's default first
     assert s.choices["point_types"] == POINT_TYPES[:4] == ("XYZ", "XY", "Z", "CHECK")
     assert s.choices["mark_size_mm"] == FiducialRequest("x").mark_size_mm == 2.0
     assert s.choices["threshold_um"] == FiducialRequest("x").threshold_um
@@ -112,9 +114,13 @@ def test_reflagging_at_another_threshold_and_the_clicked_template(project):
     s.set_threshold(12.0)
     assert [m.flagged for m in s.fiducial_result.photos[0].marks] == [False, False, True]
     assert s.fiducial_result.flagged == [("1001", "3", 30.0)]
-    # 6.4 mm at 400 µm/px: a 16 px mark, a 1.3 × 16 ≈ 21 px (odd) patch, in the scan's orientation
-    assert s.template_size("1001", 6.4) == (21, "90m")
-    assert s.template_size("1002", 6.4) == (31, "0")  # not detected there: the core's default
+    # a click on a mark: the marks offered are the camera's; the request carries the click into the detection
+    assert s.marks_of("1001") == ["1", "2", "3", "4", "5", "6", "7", "8"] and s.marks_of("nope") == []
+    request = s.learn_request("1002", "5", 12.5, 30.25, None, 6.4)
+    click = request["fiducials"].template_from
+    assert (click.photo, click.mark, click.x_px, click.y_px) == ("1002", "5", 12.5, 30.25) == \
+        (request["click"].photo, request["click"].mark, request["click"].x_px, request["click"].y_px)
+    assert request["fiducials"].write is False and request["fiducials"].threshold_um == 12.0
 
 
 def test_every_write_keeps_a_backup_and_failed_writes_leave_none(project):

@@ -473,22 +473,6 @@ class ComparatorDock(QgsDockWidget):
         self.refresh_markers()
         self.refresh_menu()
 
-    def with_clicked_template(self, scan_path, x: float, y: float, side_px: int, orientation: str):
-        """``measure_fiducials`` with the template cut around a click on ``scan_path`` first — in the
-        task, through a reader of its own (the views' readers stay on the GUI thread)."""
-        import dataclasses
-
-        def call(request):
-            api = core.measure_api()
-            reader = core.open_scan(scan_path)
-            try:
-                template = api.template_from_scan(reader, x, y, side_px, orientation)
-            finally:
-                reader.close()
-            return api.measure_fiducials(dataclasses.replace(request, template=template))
-
-        return call
-
     # --- what the panels share ------------------------------------------------------------
     @staticmethod
     def written(path, backups) -> object:

@@ -131,6 +131,32 @@ def _flagged(value) -> bool:
     return str(value or "").strip().lower() in ("true", "1", "yes")
 
 
+@dataclass
+class AutoDecision:
+    """A person's verdict on one automatic control point in this session (the point is then a
+    person's, ``source = manual``, and the core no longer lists it as automatic)."""
+
+    point: str
+    state: str  # "accepted", "rejected" or "moved"
+    photos: list[str]
+    enh: tuple[float, float, float]
+    moved_on: str = ""  # the photo whose position the person clicked (state "moved")
+
+
+@dataclass
+class AutoRow:
+    """One line of the automatic-control review: the core's state of a point, or this session's
+    verdict on it."""
+
+    point: str
+    state: str  # "in use" / "rejected" (the core's, source = auto) / "accepted" / "rejected by you" / "moved"
+    reason: str
+    photos: list[str]
+    enh: tuple[float, float, float]
+    sigma_m: tuple[float, float, float]
+    pending: bool  # still automatic: accept, reject or move it
+
+
 class ComparatorSession:
     """See the module docstring."""
 
@@ -157,6 +183,9 @@ class ComparatorSession:
         self.image_rows: list[dict[str, str]] = []
         self.last_prediction = None  # the core's last PredictResult
         self.solved_block = None  # the last solve in memory (core RunFolder), for predictions
+        self.auto_control: list = []  # the core's AutoControlPoint of the project (source = auto), as read
+        self.auto_decided: dict[str, AutoDecision] = {}  # point → this session's verdict on it
+        self.clicked_template = None  # the core's MarkTemplate learned from the last click on a mark
 
     # --- the project ----------------------------------------------------------------------
     def open(self, path) -> None:
@@ -244,14 +273,6 @@ class ComparatorSession:
             photos.append(dataclasses.replace(pf, marks=marks))
         return dataclasses.replace(result, photos=photos, flagged=flagged)
 
-    def template_size(self, photo: str, mark_size_mm: float) -> tuple[int, str]:
-        """(side in scan px, scan orientation) of the template to cut around a click on ``photo``."""
-        found = next((pf for pf in self.fiducial_result.photos if pf.photo == photo), None) \
-            if self.fiducial_result is not None else None
-        if found is None:
-            return core.clicked_template_px(None, None), "0"
-        return core.clicked_template_px(mark_size_mm, found.resolution_um), found.orientation
-
     def accept_fiducials(self) -> Written:
         """Write the fiducial table (the one it replaces kept as a backup).
 
@@ -265,6 +286,107 @@ class ComparatorSession:
             discard_backups(backups)
             raise
         return Written([Path(path)], backups)
+
+    # --- a template from one click on a mark (measure.learn_from_click) --------------------
+    def marks_of(self, photo: str) -> list[str]:
+        """The fiducial marks of ``photo``'s camera (``[camera.fiducials_mm]``), in natural order."""
+        if self.scans is None or photo not in self.scans.photo_camera:
+            return []
+        return sorted(self.scans.camera_of(photo).fiducials_mm, key=core.natural_key)
+
+    def learn_request(self, photo: str, mark: str, x: float, y: float, template, mark_size_mm: float,
+                      progress=None, cancel=None) -> dict:
+        """The click and the fiducial request that uses it (``template_from``), made on the GUI thread."""
+        api = core.measure_api()
+        click = api.TemplateClick(str(photo), str(mark), float(x), float(y))
+        fid = dataclasses.replace(self.fiducial_request(template, mark_size_mm, progress, cancel), template_from=click)
+        return {"project": self.project_path, "click": click, "fiducials": fid}
+
+    @staticmethod
+    def learn_and_detect(request: dict):
+        """The task's work: the template of the clicked mark's kind learned by the core
+        (``learn_from_click``), then every scan's marks detected with it (``FiducialRequest.template_from``).
+        (MarkTemplate, FiducialResult)."""
+        api = core.measure_api()
+        template = api.learn_from_click(request["project"], request["click"])
+        if request["fiducials"].cancel is not None and request["fiducials"].cancel():
+            raise core.Cancelled("the run was cancelled")
+        return template, api.measure_fiducials(request["fiducials"])
+
+    def learned(self, result) -> None:
+        template, fiducials = result
+        self.clicked_template = template
+        self.fiducials_found(fiducials)
+
+    # --- automatic control (measure control, docs/format.md §3.2 source/use/reason) --------
+    @staticmethod
+    def read_auto(project: str) -> list:
+        """The task's work: the core's automatic control of ``project``."""
+        return core.read_auto_control(project)
+
+    def auto_read(self, points) -> None:
+        self.auto_control = list(points)
+
+    def decide_request(self, accept=(), reject=()) -> dict:
+        """A verdict (made on the GUI thread): the points' rows before it, for the session's list."""
+        known = {p.point: p for p in self.auto_control}
+        for point in [*accept, *reject]:
+            if point not in known:
+                raise core.InputError(f"point {point} is not automatic control of this project (read it again)")
+        return {"project": self.project_path, "accept": [str(p) for p in accept],
+                "reject": [str(p) for p in reject], "before": {p: known[p] for p in [*accept, *reject]},
+                "tables": [t for t in (self.scans.control_path, self.scans.image_points_path) if t is not None]}
+
+    def move_request(self, point: str, photo: str, xy) -> dict:
+        """Moving a point on one photo (the person's click): its position there recorded, the point accepted."""
+        request = self.decide_request(accept=[point])
+        request["move"] = (str(photo), (float(xy[0]), float(xy[1])))
+        return request
+
+    @staticmethod
+    def decide(request: dict):
+        """The task's work: backups of both tables, the moved position recorded (``record_point``,
+        the image row becomes a person's), the core's verdict written (``decide_auto_control``),
+        the automatic control read again. (Written, [AutoControlPoint])."""
+        backups = _backups(request["tables"])
+        try:
+            written: list[Path] = []
+            if request.get("move"):
+                photo, xy = request["move"]
+                point = request["accept"][0]
+                written += core.record_point(core.record_request(project=request["project"], point=point,
+                                                                 observations={photo: xy})).written
+            decisions = core.decide_auto_control(request["project"], request["accept"], request["reject"])
+        except BaseException:
+            discard_backups(backups)
+            raise
+        written += [w for w in decisions.written if w not in written]
+        return Written(sorted(set(written)), backups), core.read_auto_control(request["project"])
+
+    def decided(self, request: dict, result) -> Written:
+        written, points = result
+        moved = request.get("move")
+        for point, before in request["before"].items():
+            state = "rejected" if point in request["reject"] else ("moved" if moved else "accepted")
+            self.auto_decided[point] = AutoDecision(point, state, sorted(before.observations, key=core.natural_key),
+                                                    tuple(float(v) for v in before.enh), moved[0] if moved else "")
+        self.auto_control = list(points)
+        self.reload_tables()
+        return written
+
+    def auto_rows(self) -> list[AutoRow]:
+        """The review's lines: the points still automatic (the core's state), then this session's verdicts."""
+        rows = [AutoRow(p.point, "in use" if p.use else "rejected", p.reason,
+                        sorted(p.observations, key=core.natural_key), tuple(float(v) for v in p.enh),
+                        tuple(float(v) for v in p.sigma_m), True)
+                for p in sorted(self.auto_control, key=lambda p: core.natural_key(p.point))]
+        still = {r.point for r in rows}
+        for d in self.auto_decided.values():
+            if d.point in still:
+                continue
+            state = {"rejected": "rejected by you", "moved": f"moved on {d.moved_on}, accepted"}.get(d.state, d.state)
+            rows.append(AutoRow(d.point, state, "", d.photos, d.enh, (math.nan,) * 3, False))
+        return rows
 
     # --- tie points -----------------------------------------------------------------------
     def tie_request(self, per_model: int, progress=None, cancel=None):

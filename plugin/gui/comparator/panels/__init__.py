@@ -8,7 +8,7 @@ and what it does when a project is opened, a task runs or a solution arrives. Th
 in the dock's Qt-free :class:`~..session.ComparatorSession`; every core call goes through the
 dock's task runner (:meth:`ComparatorDock.start_task`).
 
-A new task (automatic control from a reference, a DEM) is one more class in :data:`PANELS`.
+A new task (a DEM, …) is one more class in :data:`PANELS` (the review of automatic control was one).
 """
 
 from __future__ import annotations
@@ -94,9 +94,10 @@ class MenuPanel(QgsPanelWidget):
 
 
 # the tasks in the order of the menu: a new task is one more class here
+from .auto_control import AutoControlPanel  # noqa: E402
 from .control import ControlPanel  # noqa: E402
 from .fiducials import FiducialsPanel  # noqa: E402 - the panels import ComparatorPanel from above
 from .solution import SolutionPanel  # noqa: E402
 from .ties import TiesPanel  # noqa: E402
 
-PANELS: list[type[ComparatorPanel]] = [FiducialsPanel, TiesPanel, ControlPanel, SolutionPanel]
+PANELS: list[type[ComparatorPanel]] = [FiducialsPanel, TiesPanel, ControlPanel, AutoControlPanel, SolutionPanel]

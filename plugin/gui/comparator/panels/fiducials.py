@@ -1,12 +1,14 @@
 """Fiducials: detect the marks of every film scan (a task), check them as crops, accept (the table
-written, the old one kept as a backup), or click one mark to make the template from it."""
+written, the old one kept as a backup), or click one mark: the core learns the template of that
+mark's kind from the click (``measure.learn_from_click``, shown here) and detects every scan's
+marks with it (``FiducialRequest.template_from``, docs/format.md §10), both in one task."""
 
 from __future__ import annotations
 
 import math
 
 from qgis.PyQt.QtCore import QCoreApplication, QSize, Qt
-from qgis.PyQt.QtGui import QIcon, QPixmap
+from qgis.PyQt.QtGui import QIcon, QImage, QPixmap
 from qgis.PyQt.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
@@ -24,6 +26,29 @@ from ..view import Marker
 from . import ComparatorPanel
 
 CROP_PX = 48  # a gallery crop, scan px
+TEMPLATE_PX = 64  # the learned template as the panel shows it
+
+
+def template_label(value) -> str:
+    """The combo's text of one of the core's template choices (``measure_choices()["templates"]``)."""
+    if value is None:
+        return tr("automatic (the camera's marks, else learned)")
+    if value == "learn":
+        return tr("learned from the scans")
+    return str(value)
+
+
+def template_pixmap(image, side_px: int = TEMPLATE_PX) -> QPixmap:
+    """A template's grey image (the core's ``MarkTemplate.image()``) stretched to 0–255, scaled up."""
+    import numpy as np
+
+    a = np.asarray(image, dtype=float)
+    finite = np.isfinite(a)
+    lo, hi = (float(a[finite].min()), float(a[finite].max())) if finite.any() else (0.0, 1.0)
+    grey = np.where(finite, (a - lo) / (hi - lo or 1.0) * 255.0, 0.0).astype(np.uint8)
+    grey = np.ascontiguousarray(grey)
+    img = QImage(grey.data, grey.shape[1], grey.shape[0], grey.strides[0], QImage.Format_Grayscale8).copy()
+    return QPixmap.fromImage(img).scaled(side_px, side_px, Qt.KeepAspectRatio, Qt.FastTransformation)
 
 
 def tr(text: str) -> str:
@@ -47,8 +72,11 @@ class FiducialsPanel(ComparatorPanel):
         form = QFormLayout()
         form.setFieldGrowthPolicy(QFormLayout.AllNonFixedFieldsGrow)
         self.template_combo = QComboBox()
-        for style in choices["template_styles"]:
-            self.template_combo.addItem(style, style)
+        for value in choices["templates"]:  # the core's default (None) first
+            self.template_combo.addItem(template_label(value), value)
+        self.template_combo.setToolTip(tr("automatic: the marks as the project describes them "
+                                          "([camera.fiducial_mark]), else learned from the scans; or one of the drawn "
+                                          "shapes with the mark size below; or click one mark (Learn from a click)"))
         form.addRow(tr("Template"), self.template_combo)
         self.mark_size = QDoubleSpinBox()
         self.mark_size.setRange(0.1, 30.0)
@@ -86,13 +114,29 @@ class FiducialsPanel(ComparatorPanel):
         row = QHBoxLayout()
         self.accept_button = QPushButton(tr("Accept and write"))
         self.accept_button.clicked.connect(self.accept)
-        self.reclick_button = QPushButton(tr("Re-click mark"))
-        self.reclick_button.setToolTip(tr("select a crop, then click the centre of that mark on its view: the "
-                                          "template is cut from there and the marks are detected again"))
-        self.reclick_button.clicked.connect(self.start_reclick)
         row.addWidget(self.accept_button)
-        row.addWidget(self.reclick_button)
         lay.addLayout(row)
+        click = QHBoxLayout()
+        self.reclick_button = QPushButton(tr("Learn from a click"))
+        self.reclick_button.setObjectName("comparatorLearnFromClick")
+        self.reclick_button.setToolTip(tr("then click the centre of that mark on its view: the core learns the "
+                                          "template of its kind there and detects every scan's marks with it"))
+        self.reclick_button.clicked.connect(self.start_reclick)
+        self.mark_combo = QComboBox()
+        self.mark_combo.setToolTip(tr("the mark you will click (a selected crop gives its own)"))
+        click.addWidget(self.reclick_button, 1)
+        click.addWidget(QLabel(tr("mark")))
+        click.addWidget(self.mark_combo)
+        lay.addLayout(click)
+        learned = QHBoxLayout()
+        self.template_image = QLabel()
+        self.template_image.setObjectName("comparatorLearnedTemplate")
+        self.template_image.setFixedSize(TEMPLATE_PX, TEMPLATE_PX)
+        self.template_text = QLabel()
+        self.template_text.setWordWrap(True)
+        learned.addWidget(self.template_image)
+        learned.addWidget(self.template_text, 1)
+        lay.addLayout(learned)
         self.reclick_mark: tuple[str, str] | None = None
         self.set_idle(False)
 
@@ -110,11 +154,17 @@ class FiducialsPanel(ComparatorPanel):
         opened = self.session.project_path is not None
         self.detect_button.setEnabled(idle and opened)
         self.accept_button.setEnabled(idle and has)
-        self.reclick_button.setEnabled(idle and has)
+        self.reclick_button.setEnabled(idle and opened and self.mark_combo.count() > 0)
 
     def project_opened(self) -> None:
         self.gallery.clear()
         self.reclick_mark = None
+        self.template_image.clear()
+        self.template_text.clear()
+        self.mark_combo.clear()
+        photos = self.session.photos
+        for mark in self.session.marks_of(photos[0]) if photos else []:
+            self.mark_combo.addItem(mark, mark)
 
     def markers(self, photo: str) -> list:
         result = self.session.fiducial_result
@@ -124,24 +174,39 @@ class FiducialsPanel(ComparatorPanel):
                 for pf in result.photos if pf.photo == photo for m in pf.marks]
 
     # --- detecting ----------------------------------------------------------------------
-    def detect(self, template=None, clicked=None) -> bool:
-        """Detect the marks (a task); ``clicked`` = (photo, x, y): the template is cut there first."""
-        api = self.dock.core_measure()
+    def detect(self, template=None) -> bool:
+        """Detect the marks (a task) with ``template`` (default: the combo's choice)."""
         style = template if template is not None else self.template_combo.currentData()
         size = self.mark_size.value()
-        call = api.measure_fiducials
-        if clicked is not None:
-            photo, x, y = clicked
-            side, orientation = self.session.template_size(photo, size)
-            scan = self.session.scans.image_path(photo)
-            call = self.dock.with_clicked_template(scan, x, y, side, orientation)
         return self.dock.start_task(
-            "fiducials", tr("fiducials"), call,
+            "fiducials", tr("fiducials"), self.dock.core_measure().measure_fiducials,
             lambda progress, cancel: self.session.fiducial_request(style, size, progress, cancel),
             self._found)
 
+    def learn_from_click(self, photo: str, mark: str, x: float, y: float) -> bool:
+        """One task: the core learns the template of ``mark``'s kind from the click (shown), then
+        detects every scan's marks with it."""
+        style = self.template_combo.currentData()
+        size = self.mark_size.value()
+        return self.dock.start_task(
+            "fiducials", tr("template from mark {mark} on {photo}").format(mark=mark, photo=photo),
+            self.session.learn_and_detect,
+            lambda progress, cancel: self.session.learn_request(photo, mark, x, y, style, size, progress, cancel),
+            self._learned)
+
+    def _learned(self, result) -> None:
+        self.session.learned(result)
+        t = self.session.clicked_template
+        self.template_image.setPixmap(template_pixmap(t.image()))
+        self.template_text.setText(tr("{kind} marks {marks}: learned from your click on {photo} "
+                                      "(agreement {score:.2f} with the other marks of its kind){note}").format(
+            kind=t.kind, marks=", ".join(t.marks), photo=t.photo, score=t.score,
+            note=f"; {t.note}" if t.note else ""))
+        self._found(self.session.fiducial_result)
+
     def _found(self, result) -> None:
-        self.session.fiducials_found(result)
+        if result is not self.session.fiducial_result:
+            self.session.fiducials_found(result)
         self._fill_gallery()
         result = self.session.fiducial_result
         n = sum(len(p.marks) for p in result.photos)
@@ -191,19 +256,33 @@ class FiducialsPanel(ComparatorPanel):
 
     # --- a template from a click ----------------------------------------------------------
     def start_reclick(self) -> None:
+        """Wait for a click on the mark: the selected crop's, else the mark chosen beside the button
+        (on any photo)."""
         item = self.gallery.currentItem()
-        if item is None:
-            self.dock.say(tr("Select a crop in the gallery first."))
+        if item is not None:
+            photo, mark, _x, _y = item.data(Qt.UserRole)
+            self.reclick_mark = (photo, mark)
+            self.go_to(item)
+            self.dock.say(tr("Click the centre of mark {mark} on photo {photo}: the core learns the template of "
+                             "its kind there and detects the marks again.").format(mark=mark, photo=photo))
             return
-        photo, mark, x, y = item.data(Qt.UserRole)
-        self.reclick_mark = (photo, mark)
-        self.go_to(item)
-        self.dock.say(tr("Click the centre of mark {mark} on photo {photo}: a template is cut from it and the "
-                         "marks are detected again.").format(mark=mark, photo=photo))
+        mark = self.mark_combo.currentData()
+        if mark is None:
+            self.dock.say(tr("This project's camera has no fiducial marks ([camera] fiducials_mm)."))
+            return
+        self.reclick_mark = ("", mark)
+        self.dock.say(tr("Click the centre of mark {mark} on one of the views (zoom in with the wheel first): the "
+                         "core learns the template of its kind there and detects every scan's marks.").format(
+            mark=mark))
 
     def clicked(self, photo: str, x: float, y: float) -> bool:
         if self.reclick_mark is None:
             return False
+        wanted, mark = self.reclick_mark
+        if wanted and photo != wanted:
+            self.dock.say(tr("That was photo {photo}; click mark {mark} on photo {wanted}.").format(
+                photo=photo, mark=mark, wanted=wanted))
+            return True
         self.reclick_mark = None
-        self.detect(clicked=(photo, x, y))
+        self.learn_from_click(photo, mark, x, y)
         return True

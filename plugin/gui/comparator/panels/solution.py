@@ -71,7 +71,7 @@ class SolutionPanel(ComparatorPanel):
     METHODS = [(None, "as in the project"), ("strip", "strip"), ("bundle", "bundle")]
 
     def title(self) -> str:
-        return tr("4 · Solve")
+        return tr("5 · Solve")
 
     def __init__(self, dock) -> None:
         super().__init__(dock)
