@@ -116,7 +116,7 @@ def flight_heights(block: BlockOptions, camera: CameraSpec, image_points, contro
     above = estimate_height_above_ground_m(camera, image_points, control, crs)
     if above is None:
         raise InputError("the flying height cannot be estimated (no photo shows two control points with E and N); "
-                         "give --flying-height-m")
+                         "give the flying height")
     return ground + above, ground, "estimated from the image scale of the control"
 
 

@@ -153,6 +153,19 @@ def collapsed_ancestor(name: str) -> str | None:
     return None
 
 
+def table_row_centre(table, text: str, column: int = 0) -> list[int] | None:
+    """The centre on the screen of the first row of a QTableWidget whose cell in ``column`` reads
+    ``text`` (scrolled into view first)."""
+    for row in range(table.rowCount()):
+        item = table.item(row, column)
+        if item is not None and item.text() == text:
+            table.scrollToItem(item)
+            r = table.visualItemRect(item)
+            p = table.viewport().mapToGlobal(r.center())
+            return [p.x(), p.y()]
+    return None
+
+
 def iface_():
     return qgis.utils.iface
 

@@ -13,14 +13,18 @@ screen in ``--out``:
  3. a new project assembled from the folder of scans alone in the dialog (resources/sample_scans:
     scans, the camera certificate, the flight index; no table), then *Measure in the comparator*;
  4. the comparator docked at 400 px (the dock's edge dragged);
- 5. fiducials detected and accepted; 6. tie points matched;
+ 5. the fiducial template learned from one click on one mark (zoomed in with the wheel), every
+    scan's marks detected with it, accepted; 6. tie points matched;
  7. five control points, each chosen from the survey layer, clicked once on one photo (zoomed in
     with the wheel first) and matched by the core on the others, saved;
  8. solved with the bundle in the dock;
  9. the main dialog's Run (the project offered by the QGIS project);
 10. orthorectified from the Processing toolbox's dialog (PROJECT and SOLUTION offered);
 11. a control point made a check point in the attribute table, and *Solve again*;
-12. the QGIS project saved, QGIS quit, and the project reopened in a fresh QGIS.
+12. the QGIS project saved, QGIS quit, and the project reopened in a fresh QGIS;
+13. another project opened in the dock (its file dialog): a rendered block georeferenced by
+    ``aerotri measure control`` (run on the command line while the session goes on), its
+    automatic control read, one point accepted, one rejected, one moved with a click.
 
 After every step the operator's layers are still in the project (or the session stops there).
 ``session.json`` and ``session.md`` in ``--out`` list the screenshots with what each shows and
@@ -34,6 +38,7 @@ import argparse
 import csv
 import json
 import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -49,6 +54,7 @@ ZIP = REPO / "build" / "aerotri.zip"
 CONTROL = ["1", "15", "27", "37", "13"]  # four XYZ along the strip and a check point, from the survey
 MADE_CHECK = "15"  # the control point the operator turns into a check point in step 11
 MARK_MM = 4.8  # the certificate's marks
+LEARN_MARK = "5"  # the corner mark the operator clicks to learn the template from
 ZOOM_STEPS = 18  # wheel steps (× 1.25 each) from a fitted view to about 10 screen px per scan px: a click is
 # then within 0.05 scan px (15 µm on the film at 300 µm per pixel) of where the operator aims
 
@@ -252,18 +258,44 @@ class Session:
         time.sleep(0.5)
 
     def fiducials(self) -> None:
+        """The template learned from one click: mark 5 chosen, *Learn from a click*, the mark zoomed
+        in with the wheel on 1001 and clicked once; the core learns the template there and detects
+        every scan's marks with it."""
+        panel = "dock().panel('fiducials')"
         self.open_panel("fiducials")
-        self.fill("dock().panel('fiducials').mark_size", str(MARK_MM))
-        self.click_widget("dock().panel('fiducials').detect_button")
+        self.fill(f"{panel}.mark_size", str(MARK_MM))
+        self.choose(f"{panel}.mark_combo", LEARN_MARK)
+        self.click_widget(f"{panel}.reclick_button")
+        if self.ask(f"result = {panel}.reclick_mark") != ["", LEARN_MARK]:
+            raise SystemExit("Learn from a click: the panel does not wait for a click on mark " + LEARN_MARK)
+        with open(self.work / "truth" / "truth_fiducials_px.csv", newline="", encoding="utf-8") as fh:
+            truth = {(r["photo"], r["mark"]): (float(r["x"]), float(r["y"])) for r in csv.DictReader(fh)}
+        view = "dock().view_of('1001')"
+        x, y = truth[("1001", LEARN_MARK)]
+        for _ in range(ZOOM_STEPS):  # zoom in on the mark with the wheel, the cursor kept on it
+            self.d.wheel(*self.on_screen(view, x, y), 1)
+            time.sleep(0.2)
+        self.d.click(*self.on_screen(view, x, y))
         self.wait_task()
+        learned = self.ask("t = dock().session.clicked_template; result = None if t is None else "
+                           "[t.kind, t.marks, t.source, t.photo, float(t.score)]")
         result = self.ask("r = dock().session.fiducial_result; result = None if r is None else "
-                          "[sum(len(p.marks) for p in r.photos), len(r.flagged), [p.orientation for p in r.photos]]")
-        if result is None:
+                          "[sum(len(p.marks) for p in r.photos), len(r.flagged), [p.orientation for p in r.photos], "
+                          "[(p.photo, m.mark, m.x_px, m.y_px) for p in r.photos for m in p.marks]]")
+        if learned is None or result is None:
             raise SystemExit("fiducials: " + self.ask("result = dock().status.text()"))
-        self.numbers["fiducials"] = {"marks": result[0], "flagged": result[1], "orientations": result[2]}
-        self.step("06_fiducials_detected", f"Detect fiducials: {result[0]} marks on 4 scans (orientations found "
-                  f"{', '.join(result[2])}), {result[1]} flagged in red as warnings, the threshold editable")
-        self.click_widget("dock().panel('fiducials').accept_button")
+        errors = [((mx - truth[(p, m)][0]) ** 2 + (my - truth[(p, m)][1]) ** 2) ** 0.5 for p, m, mx, my in result[3]]
+        self.numbers["fiducials"] = {"learned": {"kind": learned[0], "marks": learned[1], "source": learned[2],
+                                                 "photo": learned[3], "agreement": learned[4]},
+                                     "marks": result[0], "flagged": result[1], "orientations": result[2],
+                                     "max_error_px": max(errors)}
+        self.step("06_template_learned", f"Learn from a click: mark {LEARN_MARK} clicked once on 1001 (zoomed in with "
+                  f"the wheel); the core learned the {learned[0]} marks' template there (agreement {learned[4]:.2f}, "
+                  f"shown beside the button) and found {result[0]} marks on 4 scans (orientations "
+                  f"{', '.join(result[2])}), at most {max(errors):.2f} px from the truth; {result[1]} flagged")
+        self.click_widget("[b for b in dock().findChildren(__import__('qgis.PyQt.QtWidgets', fromlist=['x'])"
+                          ".QToolButton) if b.defaultAction() is dock().fit_action][0]")  # Fit: whole scans again
+        self.click_widget(f"{panel}.accept_button")
         time.sleep(1)
         self.numbers["fiducials"]["status"] = self.ask("result = dock().status.text()")
         self.step("07_fiducials_accepted", "Accept and write: fiducials.csv written; the status says so")
@@ -561,6 +593,110 @@ result = [p.x(), p.y()]
         self.step("22_reopened_dialog_offers_project", f"the dialog of the fresh QGIS offers the project again: "
                   f"{offered}")
 
+    # --- 13. automatic control reviewed in the dock ---------------------------------------------------------------
+    def start_auto_control(self) -> None:
+        """Another person's step, on the command line while the session runs: a rendered block with a
+        reference orthophoto (a fifth of its ground changed) and ``aerotri measure control``."""
+        block = self.out / "auto" / "block"
+        python = REPO / ".venv" / "bin" / "python"
+        script = (f"set -e; {python} -m aerotri_core simulate --out {block} --photos 5 --scale 5000 --noise-um 3 "
+                  f"--seed 11 --control none --n-check 6 --render --scan-resolution-um 200 --reference --quiet; "
+                  f"{python} -m aerotri_core measure control {block}/project.toml --reference {block}/reference.tif "
+                  f"--dem {block}/reference_dem.tif --reference-sigma-m 0.3 --dem-sigma-m 1.0 --quiet")
+        env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin", "PROJ_DATA": "/usr/share/proj", "HOME": str(self.home)}
+        (self.out / "auto").mkdir(parents=True, exist_ok=True)
+        log = open(self.out / "auto" / "prepare.log", "w", encoding="utf-8")  # noqa: SIM115 - closed in review
+        self.auto_prep = (subprocess.Popen(["bash", "-c", script], env=env, stdout=log, stderr=subprocess.STDOUT),
+                          log, block)
+
+    def review_auto_control(self) -> None:
+        d = self.d
+        proc, log, block = self.auto_prep
+        if proc.wait(timeout=1800) != 0:
+            raise SystemExit("measure control on the rendered block failed: see auto/prepare.log")
+        log.close()
+        project = block / "project.toml"
+        if self.ask("result = plugin().dialog is not None and plugin().dialog.isVisible()"):
+            self.click_widget("[b for b in plugin().dialog.buttons.buttons() "
+                              "if b.text().replace('&', '') == 'Close'][0]")
+        self.menu("Plugins", "aerotri", "Comparator (measure on the scans)…")
+        d.wait_for("result = dock() is not None and dock().isVisible()")
+        self.click_widget("[b for b in dock().findChildren(__import__('qgis.PyQt.QtWidgets', fromlist=['x'])"
+                          ".QToolButton) if b.defaultAction() is dock().open_action][0]")
+        d.wait_for("result = top('QFileDialog') is not None", timeout=30)
+        time.sleep(1)
+        d.key("ctrl+a")
+        d.type(str(project))
+        d.key("Return")
+        d.wait_for(f"result = dock().project_path == {str(project.resolve())!r}", timeout=60)
+        panel = "dock().panel('auto_control')"
+        self.open_panel("auto_control")
+        self.click_widget(f"{panel}.auto_read_button")
+        self.wait_task()
+        rows = self.ask("result = [[r.point, r.state, r.photos, r.reason] for r in dock().session.auto_rows()]")
+        if not rows:
+            raise SystemExit("automatic control: none read — " + self.ask("result = dock().status.text()"))
+        rejected = [r for r in rows if r[1] == "rejected"]
+        in_use = [r for r in rows if r[1] == "in use"]
+        self.numbers["auto_control"] = {"read": len(rows), "in_use": len(in_use), "rejected": len(rejected),
+                                        "reasons": sorted({r[3] for r in rejected})[:3]}
+        self.step("23_auto_control_read", f"Open project… (the file dialog) → a block georeferenced by aerotri measure "
+                  f"control; 4 · Automatic control, Read: {len(rows)} points, {len(in_use)} in use, "
+                  f"{len(rejected)} rejected by the core (in red, with its reason)")
+
+        def select(point: str) -> None:
+            d.click(*self.ask(f"result = table_row_centre(dock().auto_table, {point!r})"))
+            d.wait_for(f"result = {panel}.selected() == [{point!r}]", timeout=10)
+
+        plan = []
+        if rejected:
+            plan.append((rejected[0][0], "auto_accept_button", "1"))
+        plan.append((in_use[0][0], "auto_reject_button", "0"))
+        for point, button, use in plan:
+            select(point)
+            self.click_widget(f"{panel}.{button}")
+            self.wait_task()
+        moved = in_use[1]
+        select(moved[0])
+        self.click_widget(f"{panel}.auto_move_button")
+        photo = moved[2][0]
+        if not self.ask(f"result = dock().view_of({photo!r}) is not None"):
+            self.choose("dock().views[0].parentWidget().findChild(__import__('qgis.PyQt.QtWidgets', "
+                        "fromlist=['x']).QComboBox)", photo)
+            time.sleep(0.5)
+        x, y = self.ask(f"result = list(next(p for p in dock().session.auto_control if p.point == {moved[0]!r})"
+                        f".observations[{photo!r}].xy_px)")
+        view = f"dock().view_of({photo!r})"
+        x += 1.0  # the person puts it one scan pixel to the right of where the core had it
+        for _ in range(ZOOM_STEPS):
+            self.d.wheel(*self.on_screen(view, x, y), 1)
+            time.sleep(0.2)
+        self.d.click(*self.on_screen(view, x, y))
+        self.wait_task()
+        with open(block / "control.csv", newline="", encoding="utf-8") as fh:
+            control = {r["point"]: r for r in csv.DictReader(fh)}
+        with open(block / "image_points.csv", newline="", encoding="utf-8") as fh:
+            images = [r for r in csv.DictReader(fh)]
+        checked = {}
+        for point, _button, use in [*plan, (moved[0], "", "1")]:
+            row = control[point]
+            checked[point] = [row.get("source"), row.get("use")]
+            if (row.get("source"), row.get("use")) != ("manual", use):
+                raise SystemExit(f"automatic control: point {point} is {checked[point]} in control.csv, "
+                                 f"not manual/{use}")
+        at = next(r for r in images if r["point"] == moved[0] and r["photo"] == photo)
+        self.numbers["auto_control"].update(decided=checked, moved={"point": moved[0], "photo": photo,
+                                                                    "clicked": [float(at["x"]), float(at["y"])],
+                                                                    "aimed": [x, y]})
+        self.click_widget("[b for b in dock().findChildren(__import__('qgis.PyQt.QtWidgets', fromlist=['x'])"
+                          ".QToolButton) if b.defaultAction() is dock().fit_action][0]")
+        time.sleep(0.5)
+        self.step("24_auto_control_decided", "accepted " + (f"{rejected[0][0]} (the core had rejected it), " if rejected
+                                                           else "") +
+                  f"rejected {in_use[0][0]}, moved {moved[0]} on {photo} (clicked {float(at['x']) - x:+.2f}, "
+                  f"{float(at['y']) - y:+.2f} px from where aimed): control.csv says manual for each; the list keeps "
+                  "them in grey with the verdicts")
+
     # --- the whole session ----------------------------------------------------------------------------------
     def run(self) -> int:
         if self.out.exists():
@@ -572,10 +708,11 @@ result = [p.x(), p.y()]
         ok = False
         d.start_screen()
         try:
+            self.start_auto_control()
             d.start_qgis(agent=HERE / "agent.py")
             for stage in (self.install, self.add_layers, self.assemble, self.dock_at_400, self.fiducials, self.ties,
                           self.control, self.solve_in_dock, self.run_dialog, self.orthorectify,
-                          self.edit_and_solve_again, self.save_and_reopen):
+                          self.edit_and_solve_again, self.save_and_reopen, self.review_auto_control):
                 stage()
             ok = True
         except (SystemExit, Exception) as exc:  # noqa: BLE001 - the session's outcome, written below

@@ -140,6 +140,7 @@ class AutoDecision:
     state: str  # "accepted", "rejected" or "moved"
     photos: list[str]
     enh: tuple[float, float, float]
+    sigma_m: tuple[float, float, float]
     moved_on: str = ""  # the photo whose position the person clicked (state "moved")
 
 
@@ -369,7 +370,8 @@ class ComparatorSession:
         for point, before in request["before"].items():
             state = "rejected" if point in request["reject"] else ("moved" if moved else "accepted")
             self.auto_decided[point] = AutoDecision(point, state, sorted(before.observations, key=core.natural_key),
-                                                    tuple(float(v) for v in before.enh), moved[0] if moved else "")
+                                                    tuple(float(v) for v in before.enh),
+                                                    tuple(float(v) for v in before.sigma_m), moved[0] if moved else "")
         self.auto_control = list(points)
         self.reload_tables()
         return written
@@ -385,7 +387,7 @@ class ComparatorSession:
             if d.point in still:
                 continue
             state = {"rejected": "rejected by you", "moved": f"moved on {d.moved_on}, accepted"}.get(d.state, d.state)
-            rows.append(AutoRow(d.point, state, "", d.photos, d.enh, (math.nan,) * 3, False))
+            rows.append(AutoRow(d.point, state, "", d.photos, d.enh, d.sigma_m, False))
         return rows
 
     # --- tie points -----------------------------------------------------------------------

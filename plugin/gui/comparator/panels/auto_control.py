@@ -48,15 +48,22 @@ class AutoControlPanel(ComparatorPanel):
         super().__init__(dock)
         lay = QVBoxLayout(self)
         lay.setSpacing(4)
-        note = QLabel(tr("Control points matched to a reference orthophoto (aerotri measure control, or the "
-                         "Processing algorithm 'Control points from a reference'). Select points, then accept or "
-                         "reject them; Move: click the point where it really is on a photo (it is accepted). "
-                         "Decided points become yours: a later automatic run keeps them as they are."))
-        note.setWordWrap(True)
-        lay.addWidget(note)
+        # the actions first: on screen in a dock 400 px wide beside the map, whatever the status says
         self.auto_read_button = QPushButton(tr("Read the automatic control"))
         self.auto_read_button.clicked.connect(lambda: self.read())
         lay.addWidget(self.auto_read_button)
+        row = QHBoxLayout()
+        self.auto_accept_button = QPushButton(tr("Accept"))
+        self.auto_accept_button.clicked.connect(lambda: self.decide(accept=True))
+        self.auto_reject_button = QPushButton(tr("Reject"))
+        self.auto_reject_button.clicked.connect(lambda: self.decide(accept=False))
+        self.auto_move_button = QPushButton(tr("Move (click)"))
+        self.auto_move_button.setCheckable(True)
+        self.auto_move_button.setToolTip(tr("select one point, then click where it really is on one of the views: "
+                                            "its position there is yours and the point is accepted"))
+        for b in (self.auto_accept_button, self.auto_reject_button, self.auto_move_button):
+            row.addWidget(b)
+        lay.addLayout(row)
         self.auto_table = QTableWidget(0, len(COLUMNS))
         self.auto_table.setObjectName("comparatorAutoControl")
         self.auto_table.setHorizontalHeaderLabels([tr(c) for c in COLUMNS])
@@ -64,22 +71,17 @@ class AutoControlPanel(ComparatorPanel):
         self.auto_table.setSelectionMode(QAbstractItemView.ExtendedSelection)
         self.auto_table.setEditTriggers(QAbstractItemView.NoEditTriggers)
         self.auto_table.verticalHeader().setVisible(False)
+        self.auto_table.verticalHeader().setDefaultSectionSize(22)
         self.auto_table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeToContents)
         self.auto_table.horizontalHeader().setStretchLastSection(True)
         self.auto_table.itemSelectionChanged.connect(self._selection_changed)
-        self.auto_table.setMinimumHeight(140)
+        self.auto_table.setMinimumHeight(120)
         lay.addWidget(self.auto_table, 1)
-        row = QHBoxLayout()
-        self.auto_accept_button = QPushButton(tr("Accept"))
-        self.auto_accept_button.clicked.connect(lambda: self.decide(accept=True))
-        self.auto_reject_button = QPushButton(tr("Reject"))
-        self.auto_reject_button.clicked.connect(lambda: self.decide(accept=False))
-        self.auto_move_button = QPushButton(tr("Move (click it on a photo)"))
-        self.auto_move_button.setCheckable(True)
-        self.auto_move_button.setToolTip(tr("select one point, then click where it is on one of the views"))
-        for b in (self.auto_accept_button, self.auto_reject_button, self.auto_move_button):
-            row.addWidget(b)
-        lay.addLayout(row)
+        note = QLabel(tr("The control points aerotri measure control (or 'Control points from a reference') "
+                         "matched to a reference orthophoto. Select points, then Accept or Reject; Move: click "
+                         "where the point really is. Decided points are yours: a later automatic run keeps them."))
+        note.setWordWrap(True)
+        lay.addWidget(note)
         self.set_idle(False)
 
     # --- state ------------------------------------------------------------------------

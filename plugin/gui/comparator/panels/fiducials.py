@@ -32,9 +32,9 @@ TEMPLATE_PX = 64  # the learned template as the panel shows it
 def template_label(value) -> str:
     """The combo's text of one of the core's template choices (``measure_choices()["templates"]``)."""
     if value is None:
-        return tr("automatic (the camera's marks, else learned)")
+        return tr("automatic")
     if value == "learn":
-        return tr("learned from the scans")
+        return tr("learned")
     return str(value)
 
 
@@ -74,7 +74,7 @@ class FiducialsPanel(ComparatorPanel):
         self.template_combo = QComboBox()
         for value in choices["templates"]:  # the core's default (None) first
             self.template_combo.addItem(template_label(value), value)
-        self.template_combo.setToolTip(tr("automatic: the marks as the project describes them "
+        self.template_combo.setToolTip(tr("automatic (the core's default): the marks as the project describes them "
                                           "([camera.fiducial_mark]), else learned from the scans; or one of the drawn "
                                           "shapes with the mark size below; or click one mark (Learn from a click)"))
         form.addRow(tr("Template"), self.template_combo)
@@ -93,29 +93,15 @@ class FiducialsPanel(ComparatorPanel):
         self.threshold.valueChanged.connect(self._threshold_changed)
         form.addRow(tr("Flag above"), self.threshold)
         lay.addLayout(form)
-        self.explain = QLabel(tr(
-            "Red crops are warnings only: the mark's residual of the interior-orientation fit exceeds the "
-            "threshold above (µm on the film). The solve's own gate is [adjustment] interior_tolerance_um "
-            "(30 µm by default). Check a red crop; re-click it if the mark was missed."))
-        self.explain.setWordWrap(True)
-        self.explain.setObjectName("fiducialsExplain")
-        lay.addWidget(self.explain)
+        # the actions first: on screen in a dock 400 px wide beside the map
+        actions = QHBoxLayout()
         self.detect_button = QPushButton(tr("Detect fiducials"))
         self.detect_button.clicked.connect(lambda: self.detect())
-        lay.addWidget(self.detect_button)
-        self.gallery = QListWidget()
-        self.gallery.setViewMode(QListWidget.IconMode)
-        self.gallery.setIconSize(QSize(48, 48))
-        self.gallery.setGridSize(QSize(62, 70))
-        self.gallery.setResizeMode(QListWidget.Adjust)
-        self.gallery.setMinimumHeight(150)
-        self.gallery.itemDoubleClicked.connect(self.go_to)
-        lay.addWidget(self.gallery, 1)
-        row = QHBoxLayout()
         self.accept_button = QPushButton(tr("Accept and write"))
         self.accept_button.clicked.connect(self.accept)
-        row.addWidget(self.accept_button)
-        lay.addLayout(row)
+        actions.addWidget(self.detect_button, 1)
+        actions.addWidget(self.accept_button, 1)
+        lay.addLayout(actions)
         click = QHBoxLayout()
         self.reclick_button = QPushButton(tr("Learn from a click"))
         self.reclick_button.setObjectName("comparatorLearnFromClick")
@@ -125,18 +111,35 @@ class FiducialsPanel(ComparatorPanel):
         self.mark_combo = QComboBox()
         self.mark_combo.setToolTip(tr("the mark you will click (a selected crop gives its own)"))
         click.addWidget(self.reclick_button, 1)
-        click.addWidget(QLabel(tr("mark")))
+        click.addWidget(QLabel(tr("on mark")))
         click.addWidget(self.mark_combo)
         lay.addLayout(click)
         learned = QHBoxLayout()
         self.template_image = QLabel()
         self.template_image.setObjectName("comparatorLearnedTemplate")
         self.template_image.setFixedSize(TEMPLATE_PX, TEMPLATE_PX)
+        self.template_image.setVisible(False)
         self.template_text = QLabel()
         self.template_text.setWordWrap(True)
+        self.template_text.setVisible(False)
         learned.addWidget(self.template_image)
         learned.addWidget(self.template_text, 1)
         lay.addLayout(learned)
+        self.gallery = QListWidget()
+        self.gallery.setViewMode(QListWidget.IconMode)
+        self.gallery.setIconSize(QSize(48, 48))
+        self.gallery.setGridSize(QSize(62, 70))
+        self.gallery.setResizeMode(QListWidget.Adjust)
+        self.gallery.setMinimumHeight(150)
+        self.gallery.itemDoubleClicked.connect(self.go_to)
+        lay.addWidget(self.gallery, 1)
+        self.explain = QLabel(tr(
+            "Red crops are warnings only: the mark's residual of the interior-orientation fit exceeds the "
+            "threshold above (µm on the film). The solve's own gate is [adjustment] interior_tolerance_um "
+            "(30 µm by default). Check a red crop; re-click it if the mark was missed."))
+        self.explain.setWordWrap(True)
+        self.explain.setObjectName("fiducialsExplain")
+        lay.addWidget(self.explain)
         self.reclick_mark: tuple[str, str] | None = None
         self.set_idle(False)
 
@@ -161,6 +164,8 @@ class FiducialsPanel(ComparatorPanel):
         self.reclick_mark = None
         self.template_image.clear()
         self.template_text.clear()
+        self.template_image.setVisible(False)
+        self.template_text.setVisible(False)
         self.mark_combo.clear()
         photos = self.session.photos
         for mark in self.session.marks_of(photos[0]) if photos else []:
@@ -198,6 +203,8 @@ class FiducialsPanel(ComparatorPanel):
         self.session.learned(result)
         t = self.session.clicked_template
         self.template_image.setPixmap(template_pixmap(t.image()))
+        self.template_image.setVisible(True)
+        self.template_text.setVisible(True)
         self.template_text.setText(tr("{kind} marks {marks}: learned from your click on {photo} "
                                       "(agreement {score:.2f} with the other marks of its kind){note}").format(
             kind=t.kind, marks=", ".join(t.marks), photo=t.photo, score=t.score,
