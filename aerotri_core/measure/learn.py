@@ -418,6 +418,8 @@ def learn_kind(backend: Backend, scans: list[LearnScan], camera: Camera, kind: s
         n = ref.data.shape[0]
         for s_mm in sizes:
             size_px = int(round(s_mm / (scan.resolution_mm * ref.factor))) | 1
+            if size_px < 7 and s_mm != max(sizes):  # as learned candidates: a patch of a few pixels agrees with
+                continue  # any bit of line or edge, and holds too little of the mark to find its centre
             p = _patch(ref.data, (n / 2.0, n / 2.0), size_px)
             if p is not None:
                 agree, distinct = _kin_score(backend, p, kin) if kin else (1.0, 1.0)

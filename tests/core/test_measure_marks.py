@@ -313,3 +313,38 @@ def test_a_full_size_15um_file_with_mixed_marks_and_no_template(tmp_path):
     assert max(errors_px(res, scans)) < 0.3
     assert [p.orientation for p in res.photos] == ORIENT and {p.orientation_from for p in res.photos} == {"fit"}
     shutil.rmtree(folder)
+
+
+@pytest.fixture(scope="module")
+def strip_300um(tmp_path_factory):
+    """The rendered strip the comparator's tests use: 3 film scans at 300 µm (0°, 90° mirrored, 180°),
+    cross marks 16 px across."""
+    out = tmp_path_factory.mktemp("click300") / "strip"
+    proc = subprocess.run([sys.executable, "-m", "aerotri_core", "simulate", "--out", str(out), "--photos", "3",
+                           "--seed", "5", "--render", "--scan-resolution-um", "300", "--scan-orientations",
+                           "0,90m,180", "--fiducial-style", "cross"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.mark.parametrize("mark", ["5", "1"])
+def test_a_click_right_on_a_coarse_mark_learns_the_whole_mark(mark, strip_300um):
+    """A click at the very centre of a 16 px mark (what a person zoomed in does): the patch is the
+    mark's, not a few pixels of its middle that agree with any bit of line (before: a 7 px patch,
+    marks found hundreds of pixels off, or not at all); every mark within 0.3 px of the truth."""
+    import csv
+
+    from aerotri_core.measure import learn_from_click
+
+    with open(strip_300um / "truth_fiducials_px.csv", newline="", encoding="utf-8") as f:
+        truth = {(r["photo"], r["mark"]): (float(r["x"]), float(r["y"])) for r in csv.DictReader(f)}
+    click = TemplateClick("1001", mark, *truth[("1001", mark)])
+    project = strip_300um / "project.toml"
+    learned = learn_from_click(project, click)
+    assert learned.source == "click" and min(learned.image().shape) >= 9, learned.image().shape
+    res = measure_fiducials(FiducialRequest(project, template_from=click, write=False))
+    errs = [math.hypot(m.x_px - truth[(p.photo, m.mark)][0], m.y_px - truth[(p.photo, m.mark)][1])
+            for p in res.photos for m in p.marks]
+    assert len(errs) == 24 and max(errs) < 0.3, np.round(errs, 2)
+    assert [p.orientation for p in res.photos] == ["0", "90m", "180"]

@@ -99,6 +99,8 @@ def popup_item_centre(combo, text: str) -> list[int] | None:
     of the start of the text)."""
     combo = as_combo(combo)
     view = combo.view()
+    if not view.isVisible():  # the popup not shown yet (a loaded machine): its geometry is not the screen's
+        return None
     for row in range(combo.count()):
         if combo.itemText(row) == text or combo.itemText(row).startswith(text):
             index = view.model().index(row, combo.modelColumn(), view.rootIndex())

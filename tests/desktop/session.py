@@ -60,8 +60,9 @@ ZOOM_STEPS = 18  # wheel steps (× 1.25 each) from a fitted view to about 10 scr
 
 
 class Session:
-    def __init__(self, out: Path, keep: bool = False) -> None:
+    def __init__(self, out: Path, keep: bool = False, auto_from: Path | None = None) -> None:
         self.out = out
+        self.auto_from = auto_from  # a block measure control has already run on (step 13)
         self.keep = keep  # leave the desktop running when the session stops (to look at it)
         self.work = out / "work"
         self.home = out / "home"
@@ -115,9 +116,24 @@ class Session:
                                           timeout=10))
 
     def choose(self, combo_code: str, text: str) -> None:
-        """Open a combo box and click its item ``text``."""
+        """Open a combo box and click its item ``text`` (once more when the click missed it)."""
+        taken = f"t = as_combo({combo_code}).currentText(); result = t == {text!r} or t.startswith({text!r})"
         self.click_widget(f"as_combo({combo_code})")
         self.d.click(*self.d.wait_for(f"result = popup_item_centre({combo_code}, {text!r})", timeout=10))
+        time.sleep(0.3)
+        if self.ask(taken):
+            return
+        # the click missed the item (a short popup near the screen's edge): as a person, by the keyboard
+        if self.ask(f"result = as_combo({combo_code}).view().isVisible()"):
+            self.d.key("Escape")
+        self.click_widget(f"as_combo({combo_code})")
+        time.sleep(0.5)
+        self.d.type(text)
+        self.d.key("Return")
+        time.sleep(0.3)
+        if not self.ask(taken):
+            raise SystemExit(f"the combo box {combo_code} did not take {text!r}")
+        self.numbers.setdefault("combo_by_keyboard", []).append(text)
 
     def fill(self, widget_code: str, text: str, offset_x: int | None = None) -> None:
         self.reveal(widget_code)
@@ -598,13 +614,17 @@ result = [p.x(), p.y()]
         """Another person's step, on the command line while the session runs: a rendered block with a
         reference orthophoto (a fifth of its ground changed) and ``aerotri measure control``."""
         block = self.out / "auto" / "block"
+        (self.out / "auto").mkdir(parents=True, exist_ok=True)
+        if self.auto_from is not None:  # made before (the same two commands): copied, nothing to run
+            shutil.copytree(self.auto_from, block)
+            self.auto_prep = (subprocess.Popen(["true"]), open(self.out / "auto" / "prepare.log", "w"), block)
+            return
         python = REPO / ".venv" / "bin" / "python"
         script = (f"set -e; {python} -m aerotri_core simulate --out {block} --photos 5 --scale 5000 --noise-um 3 "
-                  f"--seed 11 --control none --n-check 6 --render --scan-resolution-um 200 --reference --quiet; "
+                  f"--seed 11 --control none --n-check 6 --render --scan-resolution-um 200 --reference; "
                   f"{python} -m aerotri_core measure control {block}/project.toml --reference {block}/reference.tif "
                   f"--dem {block}/reference_dem.tif --reference-sigma-m 0.3 --dem-sigma-m 1.0 --quiet")
         env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin", "PROJ_DATA": "/usr/share/proj", "HOME": str(self.home)}
-        (self.out / "auto").mkdir(parents=True, exist_ok=True)
         log = open(self.out / "auto" / "prepare.log", "w", encoding="utf-8")  # noqa: SIM115 - closed in review
         self.auto_prep = (subprocess.Popen(["bash", "-c", script], env=env, stdout=log, stderr=subprocess.STDOUT),
                           log, block)
@@ -743,11 +763,14 @@ def main() -> int:
     ap.add_argument("--out", default="/tmp/desktop/session",
                     help="screenshots, session.json, session.md, the work folder (replaced)")
     ap.add_argument("--keep", action="store_true", help="leave Xvfb and QGIS running when the session stops")
+    ap.add_argument("--auto-control-block", type=Path, default=None,
+                    help="step 13 on a copy of this folder (a rendered block with --reference on which measure "
+                         "control has run) instead of making one while the session runs")
     args = ap.parse_args()
     if not ZIP.is_file():
         print(f"{ZIP} is missing: make package first", file=sys.stderr)
         return 2
-    return Session(Path(args.out), args.keep).run()
+    return Session(Path(args.out), args.keep, args.auto_control_block).run()
 
 
 if __name__ == "__main__":

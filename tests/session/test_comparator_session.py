@@ -184,3 +184,45 @@ def test_residual_rows_summary_and_a_fixed_exaggeration(project):
     s.solved(again)
     assert s.exaggeration == k  # chosen once for the project
     assert not s.summary.w_tests and all(math.isnan(x.w_max) for x in s.residuals)
+
+
+def test_the_review_of_automatic_control(project):
+    """Automatic control as measure control writes it (georef.tables.write_tables): read, accepted,
+    rejected, moved — the tables say manual with the asked use, the list keeps the verdicts."""
+    from aerotri_core.georef import AutoControlPoint, AutoObservation
+    from aerotri_core.georef.tables import read_tables, write_tables
+
+    def point(name, use, k):
+        return AutoControlPoint(name, np.array([500100.0 + k, 4427700.0, 221.5]), np.array([0.3, 0.3, 1.0]), use,
+                                "" if use else "RANSAC", {p: AutoObservation(p, (100.0 + k, 200.0 + k), True)
+                                                          for p in ("1001", "1002")})
+
+    write_tables(read_tables(project), [point("R1", True, 1), point("R2", True, 2), point("R3", False, 3),
+                                        point("R4", True, 4)])
+    s = ComparatorSession()
+    s.open(project)
+    s.auto_read(s.read_auto(s.project_path))
+    assert [(r.point, r.state, r.reason, r.pending) for r in s.auto_rows()] == [
+        ("R1", "in use", "", True), ("R2", "in use", "", True), ("R3", "rejected", "RANSAC", True),
+        ("R4", "in use", "", True)]
+    with pytest.raises(InputError, match="not automatic control"):
+        s.decide_request(accept=["X9"])
+    for accept, reject in ((["R1", "R3"], []), ([], ["R2"])):
+        request = s.decide_request(accept, reject)
+        written = s.decided(request, s.decide(request))
+        assert written.backups and all(b.is_file() for b in written.backups)
+    request = s.move_request("R4", "1002", (110.5, 207.25))
+    s.decided(request, s.decide(request))
+    with open(project.parent / "control.csv", newline="", encoding="utf-8") as f:
+        control = {r["point"]: r for r in csv.DictReader(f)}
+    with open(project.parent / "image_points.csv", newline="", encoding="utf-8") as f:
+        images = {(r["photo"], r["point"]): r for r in csv.DictReader(f)}
+    assert {p: (control[p]["source"], control[p]["use"]) for p in ("R1", "R2", "R3", "R4")} == {
+        "R1": ("manual", "1"), "R2": ("manual", "0"), "R3": ("manual", "1"), "R4": ("manual", "1")}
+    assert (images[("1002", "R4")]["x"], images[("1002", "R4")]["y"]) == ("110.5000", "207.2500")
+    assert float(images[("1001", "R4")]["x"]) == pytest.approx(104.0)  # its other position where the core put it
+    assert images[("1001", "R3")]["use"] == "1"  # the point the core had rejected: its rows on again
+    assert s.auto_control == []
+    assert [(r.point, r.state, r.pending, r.sigma_m) for r in s.auto_rows()] == [
+        ("R1", "accepted", False, (0.3, 0.3, 1.0)), ("R3", "accepted", False, (0.3, 0.3, 1.0)),
+        ("R2", "rejected by you", False, (0.3, 0.3, 1.0)), ("R4", "moved on 1002, accepted", False, (0.3, 0.3, 1.0))]
