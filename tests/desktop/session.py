@@ -311,10 +311,23 @@ class Session:
                   f"{', '.join(result[2])}), at most {max(errors):.2f} px from the truth; {result[1]} flagged")
         self.click_widget("[b for b in dock().findChildren(__import__('qgis.PyQt.QtWidgets', fromlist=['x'])"
                           ".QToolButton) if b.defaultAction() is dock().fit_action][0]")  # Fit: whole scans again
+        # at 300 µm per pixel the solve's gate ([adjustment] interior_tolerance_um = 30 µm) is 0.1 px: the
+        # learned marks (up to 0.1 px off) fail it on some scan, as a first session found; the certificate's
+        # shape (a cross of 4.8 mm) drawn by the core fits the sample's marks closer: detected again with it
+        self.choose(f"{panel}.template_combo", "cross")
+        self.click_widget(f"{panel}.detect_button")
+        self.wait_task()
+        again = self.ask("r = dock().session.fiducial_result; result = None if r is None else "
+                         "[(p.photo, m.mark, m.x_px, m.y_px) for p in r.photos for m in p.marks]")
+        if again is None:
+            raise SystemExit("fiducials (cross): " + self.ask("result = dock().status.text()"))
+        errors = [((mx - truth[(p, m)][0]) ** 2 + (my - truth[(p, m)][1]) ** 2) ** 0.5 for p, m, mx, my in again]
+        self.numbers["fiducials"]["cross_max_error_px"] = max(errors)
         self.click_widget(f"{panel}.accept_button")
         time.sleep(1)
         self.numbers["fiducials"]["status"] = self.ask("result = dock().status.text()")
-        self.step("07_fiducials_accepted", "Accept and write: fiducials.csv written; the status says so")
+        self.step("07_fiducials_accepted", f"Template cross (the certificate's shape), Detect fiducials again: at most "
+                  f"{max(errors):.2f} px from the truth; Accept and write: fiducials.csv written, the status says so")
 
     def ties(self) -> None:
         self.open_panel("ties")
