@@ -120,7 +120,7 @@ def utm_crs_for(lon_deg: float, lat_deg: float) -> str:
     Svalbard exceptions; an :class:`InputError` outside UTM's latitudes (80°S…84°N)."""
     lo, hi = UTM_LAT_RANGE_DEG
     if not lo <= lat_deg <= hi:
-        raise InputError(f"latitude {lat_deg:.4f}° is outside UTM (80°S…84°N): give a projected project CRS")
+        raise InputError(f"latitude {lat_deg:.4f}° is outside UTM (80°S…84°N): give a projected --crs")
     return utm_epsg(utm_zone(lon_deg, lat_deg), south=lat_deg < 0)
 
 
@@ -184,11 +184,11 @@ def choose_project_crs(source_crs: str, xy: np.ndarray, requested: str | None, w
     if not is_wgs84_geographic(src):
         raise InputError(
             f"{where}: the coordinates are geographic on {src.datum.name}; give the projected project CRS "
-            f"(for WGS84 aerotri picks the UTM zone itself)"
+            f"with --crs (for WGS84 aerotri picks the UTM zone itself)"
         )
     ok = np.isfinite(xy).all(axis=1)
     if not ok.any():
-        raise InputError(f"{where}: no point has both coordinates; the UTM zone cannot be chosen: give the project CRS")
+        raise InputError(f"{where}: no point has both coordinates; the UTM zone cannot be chosen: give --crs")
     lon, lat = xy[ok].mean(axis=0)
     return utm_crs_for(float(lon), float(lat))
 

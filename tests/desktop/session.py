@@ -63,6 +63,7 @@ class Session:
     def __init__(self, out: Path, keep: bool = False, auto_from: Path | None = None) -> None:
         self.out = out
         self.auto_from = auto_from  # a block measure control has already run on (step 13)
+        self.only_auto_control = False  # --only-auto-control: steps 1 and 13
         self.keep = keep  # leave the desktop running when the session stops (to look at it)
         self.work = out / "work"
         self.home = out / "home"
@@ -113,7 +114,7 @@ class Session:
         self.d.click(*self.ask(f"result = action_centre(iface.mainWindow().menuBar(), {path[0]!r})"))
         for item in path[1:]:
             self.d.click(*self.d.wait_for(f"m = open_menu(); result = action_centre(m, {item!r}) if m else None",
-                                          timeout=10))
+                                          timeout=30))  # a loaded machine opens menus slowly
 
     def choose(self, combo_code: str, text: str) -> None:
         """Open a combo box and click its item ``text`` (once more when the click missed it)."""
@@ -743,9 +744,12 @@ result = [p.x(), p.y()]
         try:
             self.start_auto_control()
             d.start_qgis(agent=HERE / "agent.py")
-            for stage in (self.install, self.add_layers, self.assemble, self.dock_at_400, self.fiducials, self.ties,
-                          self.control, self.solve_in_dock, self.run_dialog, self.orthorectify,
-                          self.edit_and_solve_again, self.save_and_reopen, self.review_auto_control):
+            stages = (self.install, self.add_layers, self.assemble, self.dock_at_400, self.fiducials, self.ties,
+                      self.control, self.solve_in_dock, self.run_dialog, self.orthorectify,
+                      self.edit_and_solve_again, self.save_and_reopen, self.review_auto_control)
+            if self.only_auto_control:
+                stages = (self.install, self.review_auto_control)
+            for stage in stages:
                 stage()
             ok = True
         except (SystemExit, Exception) as exc:  # noqa: BLE001 - the session's outcome, written below
@@ -779,11 +783,14 @@ def main() -> int:
     ap.add_argument("--auto-control-block", type=Path, default=None,
                     help="step 13 on a copy of this folder (a rendered block with --reference on which measure "
                          "control has run) instead of making one while the session runs")
+    ap.add_argument("--only-auto-control", action="store_true", help="only steps 1 (install) and 13")
     args = ap.parse_args()
     if not ZIP.is_file():
         print(f"{ZIP} is missing: make package first", file=sys.stderr)
         return 2
-    return Session(Path(args.out), args.keep, args.auto_control_block).run()
+    session = Session(Path(args.out), args.keep, args.auto_control_block)
+    session.only_auto_control = args.only_auto_control
+    return session.run()
 
 
 if __name__ == "__main__":
