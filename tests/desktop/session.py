@@ -653,7 +653,10 @@ result = [p.x(), p.y()]
         if self.ask("result = plugin().dialog is not None and plugin().dialog.isVisible()"):
             self.click_widget("[b for b in plugin().dialog.buttons.buttons() "
                               "if b.text().replace('&', '') == 'Close'][0]")
-        self.menu("Plugins", "aerotri", "Comparator (measure on the scans)…")
+        self.menu("Plugins", "aerotri")  # the submenu: its item from the action's own menu
+        d.click(*d.wait_for("ws = [w for w in plugin().comparator_action.associatedWidgets() if w.isVisible()]; "
+                            "result = action_centre(ws[0], 'Comparator (measure on the scans)…') if ws else None",
+                            timeout=30))
         d.wait_for("result = dock() is not None and dock().isVisible()")
         self.click_widget("[b for b in dock().findChildren(__import__('qgis.PyQt.QtWidgets', fromlist=['x'])"
                           ".QToolButton) if b.defaultAction() is dock().open_action][0]")
@@ -679,6 +682,7 @@ result = [p.x(), p.y()]
                   f"{len(rejected)} rejected by the core (in red, with its reason)")
 
         def select(point: str) -> None:
+            time.sleep(0.5)  # the list refilled after the last verdict
             d.click(*self.ask(f"result = table_row_centre(dock().auto_table, {point!r})"))
             d.wait_for(f"result = {panel}.selected() == [{point!r}]", timeout=10)
 

@@ -140,6 +140,9 @@ class ComparatorDock(QgsDockWidget):
         self.status.setAlignment(Qt.AlignTop | Qt.AlignLeft)
         self.status.setTextInteractionFlags(Qt.TextSelectableByMouse)
         self.status.setSizePolicy(QSizePolicy.Ignored, QSizePolicy.Preferred)
+        # at most as high as the magnifier beside it: a long message (the full paths of written tables and
+        # their backups) must not push the task panel off a narrow dock; the whole text is its tooltip
+        self.status.setMaximumHeight(132)
         top.addWidget(self.status, 1)
         side.addLayout(top)
         self.stack = QgsPanelWidgetStack()
@@ -222,6 +225,7 @@ class ComparatorDock(QgsDockWidget):
 
     def say(self, text: str) -> None:
         self.status.setText(text)
+        self.status.setToolTip(text)
 
     _say = say
 
