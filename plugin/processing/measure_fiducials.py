@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputFile,
@@ -139,6 +141,7 @@ class MeasureFiducialsAlgorithm(AerotriAlgorithm):
             result = module("measure").measure_fiducials(request)
         except AerotriError as exc:
             raise QgsProcessingException(str(exc)) from exc
+        self.linked = (os.path.abspath(str(request.project)), None)
         for t in result.templates:
             feedback.pushInfo(f"marks {', '.join(t.marks)} ({t.kind}): {t.source}"
                               + (f", agreement {t.score:.2f} with its kind" if t.score == t.score else ""))
