@@ -10,7 +10,12 @@ photos and measures it there:
   ``ground_height_m``), by the secant method along the ray — and the ground point projected into
   every other photo by the same chain;
 * **from the tie-point geometry** (no solution yet): an affine scan px → scan px fitted to the
-  ``k`` common points of the image-point table nearest to the click (at least 3);
+  ``k`` common points of the image-point table nearest to the click (at least 3), transferred
+  photo by photo: each target from the photo, among the clicked one and those already matched,
+  that shares the most points with it (a photo two models away shares only the few triple points
+  with the clicked one, often off to one side: an affine through three of them, extrapolated over
+  relief, missed by 111 px on a 300 µm scan, where through the neighbour's match it is within a
+  pixel — the operator's chain, photo to next photo);
 * **refined** by correlation: the patch around the click is matched into each photo — NCC in a
   window of ± ``search_px`` around the prediction on a patch resampled into the clicked photo's
   geometry, then least-squares matching (Grün 1985, ``correlate.lsm``).
@@ -76,6 +81,7 @@ class Prediction:
     sigma_px: float  # its a-posteriori precision (the larger of x, y)
     method: str  # "orientation" | "ties"
     linear: np.ndarray = field(default_factory=lambda: np.eye(2))  # d px(photo) / d px(source)
+    via: str | None = None  # from the tie points: the photo it was transferred from (clicked or matched)
 
 
 @dataclass
@@ -157,6 +163,40 @@ def _ties_affine(rows, source: str, target: str, xy: np.ndarray, k: int) -> np.n
     return coef
 
 
+def _common_counts(rows, photo: str) -> dict[str, int]:
+    """How many points of the image-point table each other photo shares with ``photo``."""
+    on = {r["point"] for r in rows if r["photo"] == photo}
+    out: dict[str, int] = {}
+    for r in rows:
+        if r["photo"] != photo and r["point"] in on:
+            out[r["photo"]] = out.get(r["photo"], 0) + 1
+    return out
+
+
+def _transfer_order(rows, clicked: str, targets: list[str]) -> list[str]:
+    """The targets in the order they can be reached: breadth first from the clicked photo over the
+    photos sharing ≥ 3 points, each step to the best-connected one (then the rest, unreachable)."""
+    order: list[str] = []
+    reached = {clicked}
+    left = [t for t in targets if t != clicked]
+    counts = {p: _common_counts(rows, p) for p in {clicked, *left}}
+    while left:
+        best = max(left, key=lambda t: max((counts[k].get(t, 0) for k in reached), default=0))
+        if max((counts[k].get(best, 0) for k in reached), default=0) < 3:
+            return order + left
+        order.append(best)
+        reached.add(best)
+        left.remove(best)
+    return order
+
+
+def _best_source(rows, known: dict[str, tuple[np.ndarray, np.ndarray]], target: str) -> str | None:
+    """The photo among ``known`` (clicked or matched) sharing the most points with ``target`` (≥ 3)."""
+    counts = _common_counts(rows, target)
+    best = max(known, key=lambda k: counts.get(k, 0))
+    return best if counts.get(best, 0) >= 3 else None
+
+
 # ---------------------------------------------------------------- refinement
 
 
@@ -214,7 +254,10 @@ def predict_point(request: PredictRequest) -> PredictResult:
         if oriented is not None:
             ground = oriented.ground(req.photo, xy)
         src_reader = open_scan(scans.image_path(req.photo), f"scan of photo {req.photo}") if req.refine else None
-        for t in targets:
+        # from the tie points: photos matched so far → (position px, d px(photo) / d px(clicked))
+        known: dict[str, tuple[np.ndarray, np.ndarray]] = {req.photo: (xy, np.eye(2))}
+        for t in (targets if oriented is not None else _transfer_order(rows, req.photo, targets)):
+            via = None
             if oriented is not None:
                 p = oriented.project_to(t, ground)
                 if p is None:
@@ -227,11 +270,15 @@ def predict_point(request: PredictRequest) -> PredictResult:
                 linear = np.column_stack(jac)
                 method = "orientation"
             else:
-                aff = _ties_affine(rows, req.photo, t, xy, req.k_nearest)
+                via = _best_source(rows, known, t)
+                if via is None:
+                    continue
+                at, lin_via = known[via]
+                aff = _ties_affine(rows, via, t, at, req.k_nearest)
                 if aff is None:
                     continue
-                p = np.array([xy[0], xy[1], 1.0]) @ aff
-                linear = aff[:2].T
+                p = np.array([at[0], at[1], 1.0]) @ aff
+                linear = aff[:2].T @ lin_via
                 method = "ties"
             with open_raster(scans.image_path(t), f"scan of photo {t}") as tr:
                 size = (tr.width, tr.height)
@@ -241,7 +288,9 @@ def predict_point(request: PredictRequest) -> PredictResult:
                 if req.refine:
                     refined, corr, sig = refine_on(src_reader, tr, xy, p, linear, req.template_px, req.search_px,
                                                    req.min_correlation, backend)
-            preds.append(Prediction(t, p, refined, float(corr), float(sig), method, linear))
+            preds.append(Prediction(t, p, refined, float(corr), float(sig), method, linear, via))
+            if method == "ties" and refined is not None:
+                known[t] = (np.asarray(refined, float), linear)
         if src_reader is not None:
             src_reader.close()
     finally:

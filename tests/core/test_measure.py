@@ -300,6 +300,53 @@ def test_predict_from_ties_and_from_the_orientation(measured, tmp_path):
     truth.close()
 
 
+def test_predict_two_models_away_goes_through_the_neighbours_match(measured, tmp_path):
+    """Clicked on 1001, predicted on 1003 where the two share only three tie points on one side:
+    the prediction goes through the match on 1002 (which shares the model's many points with both),
+    not through an affine of three points extrapolated over relief; refined, within 0.3 px of the
+    truth (a desktop session had 111 px through the three points, then a false match accepted)."""
+    proj, _ = measured
+    d = tmp_path / "p"
+    shutil.copytree(proj.parent, d)
+    match_tie_points(TieRequest(d / "project.toml", backend="numpy"))
+    truth = Truth(d)
+    tp = rows(d / "truth_image_points_px.csv")
+    seen: dict[str, dict[str, np.ndarray]] = {}
+    for r in tp:
+        seen.setdefault(r["point"], {})[r["photo"]] = np.array([float(r["x"]), float(r["y"])])
+    table = rows(d / "image_points.csv")
+    on = {ph: {r["point"] for r in table if r["photo"] == ph} for ph in ("1001", "1002", "1003")}
+    # the click: a control point on the three photos, its rows out of the table
+    point = next(p for p, v in seen.items() if {"1001", "1002", "1003"} <= set(v) and p in on["1001"])
+    click = seen[point]["1001"]
+    triple = sorted((on["1001"] & on["1003"]) - {point},
+                    key=lambda q: -float(np.hypot(*(truth_xy(table, q, "1001") - click))))
+    assert len(triple) >= 3
+    drop = set(triple[3:]) | {point}  # 1001 and 1003 keep three common points, the ones farthest from the click
+    keep = [r for r in table if not (r["point"] in drop and r["photo"] == "1003") and r["point"] != point]
+    with open(d / "image_points.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, list(table[0].keys()))
+        w.writeheader()
+        w.writerows(keep)
+    assert sum(1 for r in keep if r["photo"] == "1003" and r["point"] in on["1002"]) >= 6
+    direct = predict_point(PredictRequest(d / "project.toml", "1001", tuple(click), targets=["1003"])).predictions[0]
+    # the case is the hard one: straight from the clicked photo through the three points, far off
+    assert direct.via == "1001" and np.hypot(*(direct.predicted_px - truth.transfer("1001", click, "1003")[0])) > 5
+    res = predict_point(PredictRequest(d / "project.toml", "1001", tuple(click), targets=["1003", "1002"]))
+    by = {p.photo: p for p in res.predictions}
+    assert by["1002"].via == "1001" and by["1003"].via == "1002"
+    for ph in ("1002", "1003"):
+        expect = truth.transfer("1001", click, ph)[0]
+        assert by[ph].refined_px is not None, ph
+        assert np.hypot(*(by[ph].refined_px - expect)) < 0.3, (ph, by[ph].refined_px - expect)
+    truth.close()
+
+
+def truth_xy(table, point, photo):
+    r = next(r for r in table if r["point"] == point and r["photo"] == photo)
+    return np.array([float(r["x"]), float(r["y"])])
+
+
 def test_cli_measure(strip, tmp_path):
     d = tmp_path / "p"
     shutil.copytree(strip, d)
