@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputFile,
@@ -71,6 +73,7 @@ class MatchTiePointsAlgorithm(AerotriAlgorithm):
             result = module("measure").match_tie_points(request)
         except AerotriError as exc:
             raise QgsProcessingException(str(exc)) from exc
+        self.linked = (os.path.abspath(str(request.project)), None)
         feedback.pushInfo(f"{len(result.points)} tie points ({result.backend}); {result.kept_rows} rows kept")
         for w in result.warnings:
             feedback.pushInfo(f"warning: {w}")
