@@ -18,9 +18,12 @@ disparity d = u_L − u_R; with the parallax P = Δ + d·p (mm) it lies at depth
 (``triangulation``).
 
 The map rectified pixel → scan pixel is smooth (a rotation and the lens); it is computed exactly
-on a lattice every ``LATTICE_PX`` rectified pixels and interpolated bilinearly in between (as
-``gdalwarp -et``; the largest error at the lattice cells' centres is measured in
-tests/core/test_dem.py and stays below 0.01 px). Images are resampled by windows (``tile``):
+on a lattice every ``LATTICE_PX`` rectified pixels and interpolated in between by cubic
+convolution over the knots (Keys 1981, "Cubic convolution interpolation for digital image
+processing", IEEE ASSP 29(6): third order, its slope continuous across the knots). Bilinear
+interpolation (as ``gdalwarp -et``) left up to 0.01 px, always of one sign inside a lattice cell
+and kinked at the knots — a height ripple of ±0.014 m at the lattice's period on the rendered
+strip; cubic leaves below 0.001 px (tests/core/test_dem.py). Images are resampled by windows (``tile``):
 nothing of a scan is held beyond the window a tile needs, whatever the scan's size.
 """
 
@@ -100,12 +103,12 @@ class Rectification:
 
     def scan_px_block(self, u0: int, v0: int, w: int, h: int, right: bool = False) -> np.ndarray:
         """Scan positions (h × w × 2) of the pixel centres of a block, exact on the lattice and
-        bilinear in between."""
+        cubic convolution in between."""
         ku, kv = _knots(u0, w), _knots(v0, h)
         gu, gv = np.meshgrid(ku, kv)
         px = self.scan_px(gu.ravel(), gv.ravel(), right).reshape(len(kv), len(ku), 2)
-        wu = _hat(u0 + np.arange(w) + 0.5, ku)
-        wv = _hat(v0 + np.arange(h) + 0.5, kv)
+        wu = _cubic_weights(u0 + np.arange(w) + 0.5, ku)
+        wv = _cubic_weights(v0 + np.arange(h) + 0.5, kv)
         out = np.empty((h, w, 2))
         for k in range(2):
             out[:, :, k] = wv @ px[:, :, k] @ wu.T
@@ -135,21 +138,29 @@ class Rectification:
 
 
 def _knots(start: int, n: int, step: int = LATTICE_PX) -> np.ndarray:
-    """Pixel-centre positions of the model-wide lattice (k·step + 0.5) bracketing [start, start + n):
-    the same lattice whatever the block, so that blocks agree where they meet."""
-    first = (start // step) * step
-    last = -(-(start + n - 1) // step) * step
+    """Pixel-centre positions of the model-wide lattice (k·step + 0.5) bracketing [start, start + n)
+    with one more knot on either side (for the cubic): the same lattice whatever the block, so
+    that blocks agree where they meet."""
+    first = (start // step) * step - step
+    last = -(-(start + n - 1) // step) * step + step
     k = np.arange(first, last + 1, step, dtype=float) + 0.5
-    return k if len(k) > 1 else np.r_[k, k[0] + step]
+    return k if len(k) > 3 else np.r_[k, k[-1] + step]
 
 
-def _hat(x: np.ndarray, knots: np.ndarray) -> np.ndarray:
-    """Weights (len(x) × len(knots)) of linear interpolation between increasing knots."""
-    k = np.clip(np.searchsorted(knots, x, side="right") - 1, 0, len(knots) - 2)
-    t = (x - knots[k]) / (knots[k + 1] - knots[k])
+def _cubic_weights(x: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """Weights (len(x) × len(knots)) of cubic convolution (a = −0.5, Keys 1981) over equally
+    spaced knots, x between the second and the second-last knot."""
+    step = knots[1] - knots[0]
+    k = np.clip(np.floor((x - knots[0]) / step).astype(np.int64), 1, len(knots) - 3)
+    t = (x - knots[k]) / step
+    a = -0.5
+    t2, t3 = t * t, t * t * t
+    taps = ((k - 1, a * (t3 - 2 * t2 + t)), (k, (a + 2) * t3 - (a + 3) * t2 + 1),
+            (k + 1, -(a + 2) * t3 + (2 * a + 3) * t2 - a * t), (k + 2, -a * (t3 - t2)))
     w = np.zeros((x.size, knots.size))
-    w[np.arange(x.size), k] = 1 - t
-    w[np.arange(x.size), k + 1] = t
+    rows = np.arange(x.size)
+    for col, wk in taps:
+        w[rows, col] = wk
     return w
 
 

@@ -20,7 +20,10 @@ right image's block shifted by the tile's smallest disparity), left pixel (r, c)
    Photogrammetry 14(3), restricted to a shift and a linear radiometric model
    f = r0 + r1·g(x − δ)): dense Gauss–Newton steps on ``LSM_WINDOW_PX``² windows (the
    Lucas–Kanade form, Lucas & Kanade 1981), the right image warped by the current disparities
-   along its rows (cubic convolution, Keys 1981). The same refinement follows both matchers.
+   along its rows by Lanczos-3 interpolation (``warp_rows_lanczos``: cubic convolution's phase-
+   dependent error would bias δ periodically with its fraction — pixel-locking, ±0.017 px on the
+   rendered strip, height ripples along the terrain's contours —, Lanczos-3 leaves a quarter of it).
+   The same refinement follows both matchers.
 3. **Precision**: the a-posteriori standard deviation of δ = ref + a/r1 from the last step's
    normal equations, σ_δ² = σ0² J (AᵀA)⁻¹ Jᵀ with σ0² = vᵀv / (n − 3) — the precision of
    least-squares matching (Förstner 1982, "On the geometric precision of digital correlation",
@@ -28,9 +31,10 @@ right image's block shifted by the tile's smallest disparity), left pixel (r, c)
    (``variance_inflation``: the images are resampled, so their noise is not independent from pixel
    to pixel), and the interpolation's error, which σ0 cannot show (it is systematic over a window
    and changes with the sub-pixel phase: up to 0.05 px on texture as sharp as the pixel): the shift
-   s_int that the difference between the cubic warp and a Lanczos-3 warp (``lanczos_rows``) of the
+   s_int that the difference between a cubic warp (``warp_rows``) and the Lanczos-3 warp of the
    window implies, counted for each of the ``CUBIC_RESAMPLINGS`` cubic resamplings between the
-   scans and the window (the two rectifications and the warp): σ² = VIF σ_δ² + 3 s_int².
+   scans and the window (the two rectifications; the warp itself is Lanczos-3): σ² = VIF σ_δ² +
+   2 s_int².
    Disparities that moved more than ``LSM_MAX_MOVE_PX``, correlate below ``MIN_CORRELATION`` or
    whose normal equations are singular are dropped.
 
@@ -61,7 +65,8 @@ LSM_MAX_MOVE_PX = 1.0
 MIN_CORRELATION = 0.5
 MIN_WINDOW_SHARE = 0.75  # a window needs this share of valid pixels
 LSM_SLAB_ROWS = 256  # the refinement works on slabs of this many rows (its memory)
-CUBIC_RESAMPLINGS = 3  # cubic convolutions between the scans and a matched window: both rectifications and the warp
+LSM_LANCZOS_A = 3  # the warp of the least-squares matching: Lanczos-3 (cubic convolution locks to the pixels)
+CUBIC_RESAMPLINGS = 2  # cubic convolutions between the scans and a matched window: both rectifications
 NORMALISE_WINDOW_PX = 31
 
 
@@ -181,6 +186,40 @@ def warp_rows(img: np.ndarray, valid: np.ndarray, x: np.ndarray) -> tuple[np.nda
     near = np.clip(np.rint(x).astype(np.int64), 0, w - 1)
     ok = (x >= 0) & (x <= w - 1) & valid.ravel()[rows + near]
     return out, ok
+
+
+def warp_rows_lanczos(images: tuple[np.ndarray, ...], valid: np.ndarray, x: np.ndarray, a: int = LSM_LANCZOS_A
+                      ) -> tuple[list[np.ndarray], np.ndarray]:
+    """Each of ``images`` (h × w, one geometry) sampled along its rows at column positions ``x`` by
+    Lanczos-``a`` interpolation (normalised windowed sinc, the weights shared by the images;
+    Duchon 1979), float32; and whether the nearest pixel there is valid and on the image.
+
+    The warp of the least-squares matching: cubic convolution's error depends on the sub-pixel
+    phase and biases the matched shift periodically with the disparity's fraction (Schreier,
+    Braasch & Sutton 2000, "Systematic errors in digital image correlation caused by intensity
+    interpolation", Optical Engineering 39(11)): on the rendered strip of tests/core/test_dem.py
+    ±0.017 px with cubic convolution, ±0.004 px with Lanczos-3 — height ripples that follow the
+    terrain's contours every pixel of disparity."""
+    h, w = images[0].shape
+    i0 = np.floor(x)
+    t = (x - i0).astype(np.float32)
+    i0 = i0.astype(np.int64)
+    rows = np.arange(h)[:, None] * w
+    flats = [im.ravel().astype(np.float32, copy=False) for im in images]
+    outs = [np.zeros(x.shape, np.float32) for _ in images]
+    total = np.zeros(x.shape, np.float32)
+    for k in range(-a + 1, a + 1):
+        dx = t - np.float32(k)
+        wk = (np.sinc(dx) * np.sinc(dx / np.float32(a))).astype(np.float32)
+        idx = rows + np.clip(i0 + k, 0, w - 1)
+        for out, flat in zip(outs, flats):
+            out += wk * flat[idx]
+        total += wk
+    for out in outs:
+        out /= total
+    near = np.clip(np.rint(x).astype(np.int64), 0, w - 1)
+    ok = (x >= 0) & (x <= w - 1) & valid.ravel()[rows + near]
+    return outs, ok
 
 
 def _box(a: np.ndarray, size: int) -> np.ndarray:
@@ -327,8 +366,7 @@ def refine_lsm(left: np.ndarray, right: np.ndarray, valid_l: np.ndarray, valid_r
     sigma = corr = None
     keep = np.zeros(f.shape, bool)
     for it in range(iterations + 1):
-        g, ok = warp_rows(right, valid_r, cols - d)
-        gx, _ok = warp_rows(grad, valid_r, cols - d)
+        (g, gx), ok = warp_rows_lanczos((right, grad), valid_r, cols - d)
         g, gx = g.astype(np.float64), gx.astype(np.float64)
         # g(q − δ_p) ≈ g(q − d(q)) − (δ_p − d(q)) g'(q − d(q)): with h = g + (d − ref)·g' the window's
         # model is f = r0 + r1·h − a·g', a = r1·(δ_p − ref) — linear in (r0, r1, a), box sums only
@@ -372,7 +410,7 @@ def refine_lsm(left: np.ndarray, right: np.ndarray, valid_l: np.ndarray, valid_r
                 sigma = sigma * math.sqrt(variance_inflation(resid))
                 # the interpolation's own error: the shift that the difference between cubic convolution
                 # and Lanczos-3 resampling of the window implies, once per cubic resampling on the way
-                dg = g - lanczos_rows(right, cols - d)
+                dg = warp_rows(right, valid_r, cols - d)[0].astype(np.float64) - g
                 s_int = (mean(dg * gx) - mean(dg) * mx) / vx
                 sigma = np.sqrt(sigma * sigma + CUBIC_RESAMPLINGS * s_int * s_int)
             keep = good & (s >= MIN_WINDOW_SHARE) & (np.abs(d - start) <= LSM_MAX_MOVE_PX) & \
