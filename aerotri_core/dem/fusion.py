@@ -5,6 +5,13 @@ the output grid, the GeoTIFF's tile), so memory holds one matching tile's points
 whatever the size of the scans or of the DEM. Each block is then fused on its own
 (``fuse_block``):
 
+0. each point's height **moved to its cell's centre** along the terrain's slope: the cell holds
+   a few points (2 × 2 when the matched pixel is half the cell) wherever the matching's pixel
+   lattice puts them, and their mean position is off the centre by up to half the pixel — a bias
+   slope × offset that beats between the two spacings (aliasing; 0.033 m rms on the rendered
+   strip of tests/plugin/test_dem_processing.py). The slope is the least-squares gradient of the
+   cells' first median heights over ``SLOPE_CELLS``² cells (centred on the cell; missing cells
+   left out), each point's offset from the centre is kept in the spill (``dx``, ``dy``: 1/254 cell);
 1. the **median** of the heights in a cell;
 2. **outliers by the MAD** rejected: |H − median| > ``MAD_K`` · max(1.4826 · MAD, σ of the
    points), the median absolute deviation scaled to a standard deviation (Hampel 1974, "The
@@ -36,7 +43,9 @@ from ..raster.gdal_raster import TILE_PX
 BLOCK = TILE_PX  # cells per side of a fusion block (one GeoTIFF tile)
 MAD_K = 3.0
 NMAD = 1.4826
-RECORD = np.dtype([("cell", "<u2"), ("model", "u1"), ("h", "<f4"), ("s", "<f4")])
+SLOPE_CELLS = 5  # the slope for the move to the cell's centre: a plane over so many cells per side
+OFFSET_STEPS = 254.0  # a point's offset from its cell's centre in steps of 1/254 cell (int8)
+RECORD = np.dtype([("cell", "<u2"), ("model", "u1"), ("h", "<f4"), ("s", "<f4"), ("dx", "i1"), ("dy", "i1")])
 
 
 def window_factor(c: np.ndarray, window_px: int) -> np.ndarray:
@@ -81,12 +90,15 @@ class Spill:
         if not ok.any():
             return 0
         c, r = col[ok].astype(np.int64), row[ok].astype(np.int64)
+        fx, fy = col[ok] - c - 0.5, row[ok] - r - 0.5  # the offset from the cell's centre, cells
         block = (r // BLOCK) * (1 << 20) + (c // BLOCK)
         rec = np.empty(c.size, RECORD)
         rec["cell"] = (r % BLOCK) * BLOCK + (c % BLOCK)
         rec["model"] = model
         rec["h"] = h_m[ok]
         rec["s"] = sigma_m[ok]
+        rec["dx"] = np.clip(np.rint(fx * OFFSET_STEPS), -127, 127)
+        rec["dy"] = np.clip(np.rint(fy * OFFSET_STEPS), -127, 127)
         order = np.argsort(block, kind="stable")
         block, rec = block[order], rec[order]
         starts = np.flatnonzero(np.r_[True, block[1:] != block[:-1]])
@@ -117,6 +129,27 @@ def _group_median(key: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.n
     return k[starts], 0.5 * (v[lo] + v[hi]), counts
 
 
+def cell_slopes(height: np.ndarray, size: int = SLOPE_CELLS) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares gradient (dH per cell along the columns and the rows; 0 where none) of a
+    plane through the cell's height over ``size`` × ``size`` cells around it, NaN cells left out:
+    g = Σ x (H − H₀) / Σ x² per axis (x the neighbour's offset in cells) — centred on the cell's
+    own height, so an uneven set of neighbours tilts nothing."""
+    from scipy import ndimage
+
+    v = np.isfinite(height)
+    hz = np.where(v, height, 0.0)
+    vf = v.astype(np.float64)
+    k = np.arange(size, dtype=float) - size // 2
+    out = []
+    for kernel in (np.tile(k, (size, 1)), np.tile(k[:, None], (1, size))):
+        num = ndimage.correlate(hz, kernel, mode="constant") - hz * ndimage.correlate(vf, kernel, mode="constant")
+        den = ndimage.correlate(vf, kernel * kernel, mode="constant")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = np.where(v & (den >= 2.0), num / den, 0.0)
+        out.append(g)
+    return out[0], out[1]
+
+
 def fuse_block(records: np.ndarray, shape: tuple[int, int], window_px: int, orientation_sigma_m: float
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Height, σ (float32, NaN where none) and count (int32) of a block's cells (shape h × w)."""
@@ -131,6 +164,12 @@ def fuse_block(records: np.ndarray, shape: tuple[int, int], window_px: int, orie
     rec = records[inside]
     cell = row[inside] * w + col[inside]
     hv, sv = rec["h"].astype(np.float64), rec["s"].astype(np.float64)
+    # 0. the heights moved to the cells' centres along the slope of the cells' first medians
+    cells, med, _ = _group_median(cell, hv)
+    first = np.full(h * w, np.nan)
+    first[cells] = med
+    gx, gy = cell_slopes(first.reshape(shape))
+    hv = hv - (gx.ravel()[cell] * rec["dx"] + gy.ravel()[cell] * rec["dy"]) / OFFSET_STEPS
     # 1. median per cell; 2. MAD per cell, floored by the points' σ
     cells, med, _ = _group_median(cell, hv)
     at = np.searchsorted(cells, cell)

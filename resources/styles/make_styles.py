@@ -103,6 +103,13 @@ hs = QgsHillshadeRenderer(dl.dataProvider(), 1, C.RELIEF_AZIMUTH_DEG, C.RELIEF_A
 hs.setZFactor(1.0)
 hs.setMultiDirectional(False)
 dl.setRenderer(hs)
+# zoomed in, the hillshade is computed on the DEM resampled bilinearly by the provider ("early
+# resampling"): on nearest-neighbour cells each cell is flat and steps at its edges, which draws
+# a grid of lines at every cell boundary (the hillshade of the exact terrain too)
+dl.dataProvider().enableProviderResampling(True)
+dl.dataProvider().setZoomedInResamplingMethod(QgsRasterDataProvider.ResamplingMethod.Bilinear)
+dl.dataProvider().setZoomedOutResamplingMethod(QgsRasterDataProvider.ResamplingMethod.Nearest)
+dl.setResamplingStage(Qgis.RasterResamplingStage.Provider)
 print(dl.saveNamedStyle(S + "dem.qml"))
 sl = QgsRasterLayer(tmp + "/r.tif", "dem_sigma")
 ramp = QgsColorRampShader(0.0, 1.0)

@@ -289,6 +289,61 @@ def test_rectified_rows_agree_and_the_intersection_inverts_them(strip):
     assert np.abs(back - px).max() < 1e-6
 
 
+def test_the_lattice_is_smooth_and_exact_to_a_thousandth_of_a_pixel(strip):
+    """The map rectified pixel → scan pixel between the lattice's knots: cubic convolution over the
+    knots stays within 0.001 px of the exact image chain anywhere in a block (bilinear left up to
+    0.01 px, of one sign inside each lattice cell: a height ripple at the lattice's period), and
+    two blocks that meet agree where they overlap."""
+    project = read_project(strip.project_path)
+    solved = read_run_folder(strip.out_dir / "run", project)
+    geo = solved.geometries(project)
+    masks = {p: FormatMask(geo[p], (6000, 6000), 4.0, 1.0) for p in ("1001", "1002")}
+    rect = rectify(geo["1001"], geo["1002"], masks["1001"], masks["1002"], solved.frame, 150.0, 330.0,
+                   masks["1001"].pixel_mm()).scaled(2.0)
+    for right in (False, True):
+        blk = rect.scan_px_block(493, 1207, 61, 45, right)
+        uu, vv = np.meshgrid(493 + np.arange(61) + 0.5, 1207 + np.arange(45) + 0.5)
+        exact = rect.scan_px(uu.ravel(), vv.ravel(), right).reshape(45, 61, 2)
+        assert np.abs(blk - exact).max() < 1e-3
+        other = rect.scan_px_block(520, 1230, 40, 30, right)
+        assert np.abs(other[:22, :34] - blk[23:, 27:]).max() < 1e-9
+
+
+def test_the_heights_do_not_ripple_with_the_disparitys_fraction(strip, tmp_path, monkeypatch):
+    """Pixel-locking: a sub-pixel matcher whose interpolation errs with the sub-pixel phase biases
+    the disparity periodically with its fraction, and the heights ripple along the terrain's
+    contours (one period per pixel of disparity). The intersected points of model 1001-1002 at a
+    4 m DEM (matched at 1.6 m pixels) against the rendered terrain: the first harmonic of their
+    error in the disparity's fraction stays below 0.1 scan ground pixel (0.04 m; with the cubic-
+    convolution warp of the least-squares matching it was 0.088 m, with Lanczos-3 0.021 m)."""
+    import aerotri_core.dem.run as dem_run
+
+    caught: list[tuple[np.ndarray, np.ndarray]] = []
+    real = dem_run.intersect
+
+    def spy(rect, frame, u, v, d, s):
+        enh, sh = real(rect, frame, u, v, d, s)
+        caught.append((np.asarray(d, float) % 1.0, enh))
+        return enh, sh
+
+    monkeypatch.setattr(dem_run, "intersect", spy)
+    make_dem(DemRequest(strip.project_path, strip.out_dir / "run", tmp_path / "d", gsd_m=2 * DEM_GSD_M,
+                        models="1001-1002"))
+    frac = np.concatenate([c[0] for c in caught])
+    enh = np.vstack([c[1] for c in caught])
+    with open_raster(strip.dem_path) as truth:
+        t, ok = sample(truth, *truth.grid().pixel_of(enh[:, 0], enh[:, 1]))
+    err = enh[:, 2] - t[0]
+    ok &= np.isfinite(err)
+    ok &= np.abs(err - np.median(err[ok])) < 5 * nmad(err[ok])
+    assert ok.sum() > 200_000
+    phase = 2 * np.pi * frac[ok]
+    a = np.column_stack([np.ones(ok.sum()), np.cos(phase), np.sin(phase)])
+    coef = np.linalg.lstsq(a, err[ok], rcond=None)[0]
+    amplitude = float(np.hypot(coef[1], coef[2]))
+    assert amplitude < 0.1 * SCAN_GSD_M, amplitude
+
+
 def _texture(shape, seed):
     from scipy import ndimage
 
