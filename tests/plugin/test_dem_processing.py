@@ -55,6 +55,25 @@ def dem_against_truth(dem: Path, scene: Path) -> tuple[float, float, int]:
     return med, float(1.4826 * np.median(np.abs(err - med))), int(err.size)
 
 
+def cell_grid_contrast(image, metres_per_px: float, cell_m: float) -> list[float]:
+    """The grey image's amplitude at the DEM cell's frequency over the median amplitude of the band
+    around it (periods of 0.5 to 2.5 cells), per axis, over the central part of the image: a grid
+    of lines at every cell boundary stands out as a peak there."""
+    w, h = image.width(), image.height()
+    grey = np.array([[image.pixel(x, y) & 0xFF for x in range(int(0.3 * w), int(0.7 * w))]
+                     for y in range(h // 3, 2 * h // 3)], float)
+    ratios = []
+    for seg in (grey, grey.T):
+        seg = seg - seg.mean(axis=1, keepdims=True)
+        win = np.hanning(seg.shape[1])
+        spec = np.abs(np.fft.rfft(seg * win, axis=1)).mean(axis=0)
+        f = np.fft.rfftfreq(seg.shape[1], d=metres_per_px)
+        i = int(np.argmin(np.abs(f - 1.0 / cell_m)))
+        band = spec[(f > 0.4 / cell_m) & (f < 2.0 / cell_m)]
+        ratios.append(float(spec[i - 1:i + 2].max() / np.median(band)))
+    return ratios
+
+
 def test_processing_run_dem_against_truth_loaded_styled_and_seen(plugin, solved, tmp_path):
     import processing
     from qgis.core import (
@@ -117,6 +136,15 @@ def test_processing_run_dem_against_truth_loaded_styled_and_seen(plugin, solved,
                 greys += 1
                 levels.add(c.red())
     assert reds > 100 and greys > 5000 and len(levels) > 30, (reds, greys, len(levels))
+    # zoomed in (a cell over ~2.6 screen pixels), no grid of lines at the cells' edges: the style
+    # resamples the DEM bilinearly before the hillshade (on nearest-neighbour cells the hillshade of
+    # the exact terrain shows one; its peak at the cell's frequency was 6 times the band's median)
+    settings.setLayers([dem])
+    job = QgsMapRendererParallelJob(settings)
+    job.start()
+    job.waitForFinished()
+    contrast = cell_grid_contrast(job.renderedImage(), settings.mapUnitsPerPixel(), result["GSD_M"])
+    assert max(contrast) < 3.0, contrast
 
 
 def test_processing_errors_are_the_core_message(plugin, solved, tmp_path):
