@@ -7,24 +7,59 @@ project files, measurement tables, rasters) stages through here.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import signal
 import socket
 import tempfile
 import time
+from collections.abc import Callable, Iterable
 from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import AerotriError
 
+# what a failed write means, in words a user acts on (the file system's errno → the fault)
+FAULTS = {
+    errno.ENOSPC: "the disk is full",
+    errno.EDQUOT: "the disk quota is exceeded",
+    errno.EFBIG: "the file size limit is reached",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+    errno.EROFS: "the file system is read-only",
+    errno.EIO: "an input/output error of the disk",
+}
+SIDECARS = (".aux.xml", ".ovr")  # what GDAL and QGIS write beside a raster; stale once the raster is replaced
+
+
+def fault_of(err: int | None, text: str = "") -> str | None:
+    """The file-system fault behind an errno or an error text (GDAL's and libtiff's messages carry
+    ``strerror``), in words: "the disk is full (No space left on device)"; None when neither says."""
+    for code, words in FAULTS.items():
+        if err == code or (text and os.strerror(code).lower() in text.lower()):
+            return f"{words} ({os.strerror(code)})"
+    return None
+
+
+def describe_os_error(exc: OSError) -> str:
+    """An OSError as one phrase: the fault in words when it is one of ``FAULTS``, else its strerror."""
+    return fault_of(exc.errno, str(exc.strerror or "")) or str(exc.strerror or exc)
+
 
 @contextmanager
-def staged(out_dir, prefix: str = ".aerotri-staging-"):
+def staged(out_dir, prefix: str = ".aerotri-staging-", owned: Callable[[str], bool] | None = None):
     """A staging folder inside ``out_dir``; when the block succeeds, every file written into it
     is moved into ``out_dir`` with ``os.replace`` (atomic per file), else nothing is moved.
 
-    Yields (staging folder, list of moved paths — filled on success).
+    :param owned: the names of this kind of output (``name → bool``): after the moves, files of
+        ``out_dir`` that it owns and that this run did not write are removed (an earlier result's
+        leftovers), in the same signal-held step; and the sidecars (``SIDECARS``: ``.aux.xml``,
+        ``.ovr``) of every file written or removed. None: other files are left alone.
+
+    Yields (staging folder, list of moved paths — filled on success; removed files are not in it).
+    A failure of the file system is named (``FAULTS``: disk full, quota, file size limit,
+    permission) and the staging folder is removed on every path out.
     """
     out = Path(out_dir)
     try:
@@ -32,19 +67,44 @@ def staged(out_dir, prefix: str = ".aerotri-staging-"):
         remove_stale_staging(out, prefix)
         stage = Path(tempfile.mkdtemp(prefix=f"{prefix}{_owner()}-", dir=out))
     except OSError as exc:
-        raise AerotriError(f"output folder {out} cannot be written: {exc.strerror or exc}") from None
+        raise AerotriError(f"output folder {out} cannot be written: {describe_os_error(exc)}") from None
     moved: list[Path] = []
     try:
         yield stage, moved
         with _signals_held():  # a SIGTERM now waits until every file is in place
-            for path in sorted(stage.iterdir()):
-                os.chmod(path, 0o644)
-                os.replace(path, out / path.name)
-                moved.append(out / path.name)
+            names = sorted(p.name for p in stage.iterdir())
+            stale = stale_outputs(out, names, owned) if owned is not None else []
+            for name in names:
+                os.chmod(stage / name, 0o644)
+                os.replace(stage / name, out / name)
+                moved.append(out / name)
+            if owned is not None:
+                remove_files(out, stale + [n + s for n in names for s in SIDECARS])
     except OSError as exc:
-        raise AerotriError(f"files cannot be written to {out}: {exc.strerror or exc}") from None
+        raise AerotriError(f"files cannot be written to {out}: {describe_os_error(exc)}") from None
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def stale_outputs(out_dir, written: Iterable[str], owned: Callable[[str], bool]) -> list[str]:
+    """Names of files in ``out_dir`` that ``owned`` claims and that are not in ``written``, with
+    their sidecars (staging folders and hidden files are never claimed)."""
+    keep = set(written)
+    try:
+        entries = [p for p in Path(out_dir).iterdir() if p.is_file() and not p.name.startswith(".")]
+    except OSError:
+        return []
+    stale = [p.name for p in entries if p.name not in keep and owned(p.name)]
+    return stale + [n + s for n in stale for s in SIDECARS]
+
+
+def remove_files(out_dir, names: Iterable[str]) -> None:
+    """Remove these files of ``out_dir`` where they exist (a file already gone is no error)."""
+    for name in names:
+        try:
+            os.unlink(Path(out_dir) / name)
+        except FileNotFoundError:
+            pass
 
 
 @contextmanager

@@ -560,8 +560,10 @@ def _inverse_interior(io: InteriorOrientation, xy_mm: np.ndarray) -> np.ndarray:
         zero = io_transform(p, io.model, np.zeros((1, 2)))[0]
         ex = io_transform(p, io.model, np.array([[1.0, 0.0]]))[0] - zero
         ey = io_transform(p, io.model, np.array([[0.0, 1.0]]))[0] - zero
-        m = np.column_stack([ex, ey])
-        c = np.linalg.solve(m, (xy_mm - zero).T).T
+        det = ex[0] * ey[1] - ey[0] * ex[1]
+        inv = np.array([[ey[1], -ey[0]], [-ex[1], ex[0]]]) / det  # the 2 × 2 [ex ey] inverted in closed form
+        d = xy_mm - zero  # (no LAPACK call per point set: its many right-hand sides wake BLAS's threads)
+        c = np.column_stack([inv[0, 0] * d[:, 0] + inv[0, 1] * d[:, 1], inv[1, 0] * d[:, 0] + inv[1, 1] * d[:, 1]])
         return c * io.scale + io.centre
     c = np.zeros_like(xy_mm)
     for _ in range(50):

@@ -5,9 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..raster import GridSpec
+from ..raster import COMPRESSIONS, GridSpec
+from ..raster.gdal_raster import JPEG_QUALITY
 
 RESAMPLING = ("bilinear", "cubic")
+COMPRESSION = COMPRESSIONS  # "deflate" (lossless), "jpeg" (8-bit data; YCbCr for RGB)
 
 
 @dataclass
@@ -29,8 +31,16 @@ class OrthoRequest:
         and ``seamlines.geojson``.
     :param balance: gain balancing between the photos of the mosaic.
     :param resampling: ``bilinear`` or ``cubic``.
-    :param fiducial_mask_mm: radius masked around each fiducial mark (film).
-    :param edge_mask_mm: width masked inside the format edge (data strip, film edge).
+    :param fiducial_mask_mm: radius masked around each fiducial mark (film); 0: none.
+    :param edge_mask_mm: width masked inside the format edge (data strip, film edge); 0: the
+        fiducial marks' box (film) or the sensor (digital) itself.
+    :param block_px: the side of the blocks computed at a time (a multiple of 256).
+    :param threads: worker threads computing blocks, and GDAL's threads compressing them; 0: one
+        per core.
+    :param compress: ``deflate`` (lossless) or ``jpeg`` (lossy, 8-bit scans only; YCbCr for RGB;
+        the alpha becomes an internal mask); ``jpeg_quality`` 1–100.
+    :param max_pixels: the most pixels the rasters may hold together (all photo rasters and the
+        mosaic); None: 16 × the scans' pixels, at least 10⁹ (``run.size_limit_px``).
     """
 
     project: Path
@@ -47,6 +57,10 @@ class OrthoRequest:
     fiducial_mask_mm: float = 4.0
     edge_mask_mm: float = 1.0
     block_px: int = 512
+    threads: int = 0
+    compress: str = "deflate"
+    jpeg_quality: int = JPEG_QUALITY
+    max_pixels: float | None = None
 
 
 @dataclass
@@ -63,3 +77,6 @@ class OrthoResult:
     coverage: dict[str, float] = field(default_factory=dict)  # photo → fraction of its grid with data
     gains: dict[str, float] = field(default_factory=dict)  # mosaic gain per photo (1 without balancing)
     warnings: list[str] = field(default_factory=list)
+    interpolation_error_px: float = float("nan")  # the largest difference from the exact projection measured
+    pixels: int = 0  # pixels written, all rasters together
+    files: list[str] = field(default_factory=list)  # the names of the files of this result in out_dir

@@ -1,49 +1,73 @@
 """``orthorectify(OrthoRequest) -> OrthoResult``: orthophotos and a mosaic from a solved block.
 
-1. The project (cameras, fiducials, ``[photos] images``) and the solution folder
+1. The request's options are checked, once (``aerotri_core.options``: finite, in range, choices).
+2. The project (cameras, fiducials, ``[photos] images``) and the solution folder
    (``results.run_folder``: photos.csv in the frame of report.json's origin, points.csv for a
-   TIN, cameras.csv for self-calibrated cameras) are read and matched by photo id.
-2. Each photo's interior orientation is fitted as the solver fits it (``imaging.refine``), its
-   image chain built (``imaging.photo.PhotoGeometry``): the same chain as the bundle.
+   TIN, cameras.csv for self-calibrated cameras) are read and matched by photo id; each photo's
+   interior orientation is fitted as the solver fits it (``imaging.refine``), its image chain
+   built (``imaging.photo.PhotoGeometry``): the same chain as the bundle.
 3. The output grid: GSD from the scan pixel and the photo scale unless given; every photo's
    grid is the box of its format edge cast on the lowest and highest terrain, snapped to
-   multiples of the GSD so that all rasters and the mosaic share one lattice.
-4. Block by block (``block_px`` square, aligned to the GeoTIFF tiles): output pixel centres →
-   heights from the surface → local frame → each photo's scan px (``backward.PhotoProjector``)
-   → resampled values; alpha 0 where no photo sees the ground.
-5. Mosaic: each pixel from the photo whose nadir (camera centre E, N) is nearest among those
-   that see it — Voronoi seamlines, with fall-back to the next photo over fiducial marks and
-   format edges; optional gains (log-mean differences over the overlaps, least squares with the
-   gains' geometric mean 1); seamlines as polygons (seamlines.geojson) from a coarse label grid.
+   multiples of the GSD so that all rasters and the mosaic share one lattice. Its size (pixels,
+   bytes) is computed and refused above the limit (``size_limit_px``) before anything is written.
+4. Block by block (``block_px`` square, aligned to the GeoTIFF tiles), in ``threads`` worker
+   threads: the output pixels' heights from the surface (per pixel) → each photo's scan px by the
+   lattice projection (``lattice``: the exact chain every few pixels and interpolated between,
+   checked against the exact chain at every lattice cell's centre, within ``lattice.TOLERANCE_PX``)
+   → resampled once; alpha 0 where no photo sees the ground. This thread writes the blocks in
+   order; GDAL compresses the tiles with as many threads; overviews are built once per file.
+5. Mosaic: each pixel from the photo whose nadir (camera centre E, N) is nearest among those that
+   see it — Voronoi seamlines, with fall-back to the next photo over fiducial marks, format edges
+   and scan nodata. With the photo rasters it is composed from them (the same values, not
+   resampled again); without, each pixel is resampled once, from the photo chosen. Optional gains
+   (log-mean differences over the overlaps, least squares with the gains' geometric mean 1);
+   seamlines as polygons (seamlines.geojson) from a coarse label grid.
 
-Everything is written into a staging folder and moved into ``out_dir`` at the end: a failed or
-cancelled run leaves no half-written file.
+Everything is written into a staging folder and moved into ``out_dir`` at the end (a failed or
+cancelled run leaves no half-written file); the files of an earlier orthophoto run in ``out_dir``
+that this run does not write (``ortho_*.tif``, ``mosaic.tif``, ``seamlines.geojson``) are removed
+in the same step, so the folder holds one result, listed in ``ortho.json`` (``files``).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+import os
+from collections import deque
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .. import options
+from ..atomic import staged
 from ..errors import Cancelled, InputError
 from ..geometry import rotation
 from ..geometry.frames import LocalFrame
 from ..imaging.surface import surface_for
 from ..project import CameraKind, read_project
-from ..raster import GeoTiffWriter, GridSpec, open_scan, polygonize_labels
+from ..raster import GeoTiffWriter, GridSpec, RasterReader, open_raster, open_scan, polygonize_labels
 from ..raster.gdal_raster import TILE_PX
-from ..results.output import staged
 from ..results.run_folder import read_run_folder
+from . import lattice
 from .backward import OrientedPhoto, PhotoProjector
-from .request import RESAMPLING, OrthoRequest, OrthoResult
+from .request import COMPRESSION, RESAMPLING, OrthoRequest, OrthoResult
 
 MAX_LABEL_PX = 1024  # the seamline label grid has at most this many pixels a side
 BALANCE_SAMPLES = 256  # a side of the lattice the gains are estimated on
 COVERAGE_LATTICE = 24  # DEM coverage is checked on this many positions a side per photo
+OVERSAMPLING_LIMIT = 16  # default limit of the output: 16 × the scans' pixels (a GSD of ¼ the native in area)
+MIN_LIMIT_PX = 1e9  # … and never below a gigapixel
+OWN_NAMES = ("mosaic.tif", "seamlines.geojson", "ortho.json")
+
+
+def owned(name: str) -> bool:
+    """The names of an orthophoto run's outputs (``ortho_{photo}.tif``, ``mosaic.tif``,
+    ``seamlines.geojson``, ``ortho.json``): what a run removes when it does not write them."""
+    return name in OWN_NAMES or (name.startswith("ortho_") and name.endswith(".tif"))
 
 
 def read_solution(folder: Path, project) -> tuple[dict[str, OrientedPhoto], LocalFrame, np.ndarray | None]:
@@ -76,10 +100,67 @@ def _union(grids: list[GridSpec]) -> GridSpec:
     return GridSpec(x0, y0, g.gsd_m, int(round((x1 - x0) / g.gsd_m)), int(round((y0 - y1) / g.gsd_m)))
 
 
-def _blocks(grid: GridSpec, block: int):
+def _blocks(grid: GridSpec, block: int) -> Iterator[tuple[int, int, int, int]]:
     for row0 in range(0, grid.height, block):
         for col0 in range(0, grid.width, block):
             yield col0, row0, min(block, grid.width - col0), min(block, grid.height - row0)
+
+
+def _n_blocks(grid: GridSpec, block: int) -> int:
+    return math.ceil(grid.width / block) * math.ceil(grid.height / block)
+
+
+def _axes(grid: GridSpec, col0: int, row0: int, bw: int, bh: int) -> tuple[np.ndarray, np.ndarray]:
+    """E (bw,) and N (bh,) of the pixel centres of a window."""
+    return (grid.x0_m + (col0 + np.arange(bw) + 0.5) * grid.gsd_m,
+            grid.y0_m - (row0 + np.arange(bh) + 0.5) * grid.gsd_m)
+
+
+def worker_count(threads: int) -> int:
+    """``threads``, or one per core available to this process (0)."""
+    if threads:
+        return threads
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass
+class _Stats:
+    """How the lattice projection went over a run: the largest difference from the exact chain at
+    the check points, how many were checked, the blocks refined and the blocks computed exactly."""
+
+    error_px: float = 0.0
+    checked: int = 0
+    blocks: int = 0
+    refined: int = 0
+    exact: int = 0
+    steps: set = field(default_factory=set)
+
+    def add(self, proj: lattice.BlockProjection) -> None:
+        self.blocks += 1
+        if proj.checked:
+            self.checked += proj.checked
+            self.error_px = max(self.error_px, proj.error_px)
+        if proj.step_px == 0:
+            self.exact += 1
+        elif proj.step_px < lattice.START_STEP_PX:
+            self.refined += 1
+        self.steps.add(proj.step_px)
+
+    def merge(self, other: _Stats) -> None:
+        self.error_px = max(self.error_px, other.error_px)
+        self.checked += other.checked
+        self.blocks += other.blocks
+        self.refined += other.refined
+        self.exact += other.exact
+        self.steps |= other.steps
+
+    def report(self) -> dict:
+        return {"max_error_px": self.error_px if self.checked else None, "checked_points": self.checked,
+                "blocks": self.blocks, "refined_blocks": self.refined, "exact_blocks": self.exact,
+                "lattice_steps_px": sorted(self.steps)}
 
 
 class _Run:
@@ -89,67 +170,38 @@ class _Run:
         self.done = 0
         self.total = 1
         self.warnings: list[str] = []
+        self.threads = worker_count(request.threads)
 
-    def tick(self, message: str) -> None:
+    def check_cancel(self) -> None:
         if self.cancel_cb is not None and self.cancel_cb():
             raise Cancelled("the orthophoto run was cancelled")
+
+    def tick(self, message: str) -> None:
+        self.check_cancel()
         self.done += 1
         if self.progress_cb is not None:
             self.progress_cb(min(1.0, self.done / self.total), message)
 
-
-LATTICE_PX = 16  # the smooth map (E, N) → local frame is computed exactly every so many pixels
-
-
-def _ground_local(frame: LocalFrame, grid: GridSpec, col0, row0, bw, bh, surface):
-    """Output pixel centres of a block: E, N (bh × bw) and their local-frame points (N×3, NaN off the surface).
-
-    For a 2-D (non-compound) CRS the local point is exactly affine in the height for a given
-    E, N (geodetic → geocentric is linear in h, geocentric → local is affine), so
-    local = A(E, N) + H·B(E, N) with A and B computed exactly on a lattice every LATTICE_PX
-    pixels and interpolated linearly (error below 0.1 mm over a lattice cell); compound CRSs and
-    LOCAL projects go point by point.
-    """
-    e, n = grid.centres(col0, row0, bw, bh)
-    h = surface.heights(e.ravel(), n.ravel())
-    local = np.full((h.size, 3), np.nan)
-    ok = np.isfinite(h)
-    if not ok.any():
-        return e, n, local
-    if frame.is_local or getattr(frame, "_compound", False) or bw * bh < 4 * LATTICE_PX**2:
-        local[ok] = frame.local_from_crs(np.column_stack([e.ravel()[ok], n.ravel()[ok], h[ok]]))
-        return e, n, local
-    kc = _knots(bw, LATTICE_PX)
-    kr = _knots(bh, LATTICE_PX)
-    le, ln = grid.x0_m + (col0 + kc) * grid.gsd_m, grid.y0_m - (row0 + kr) * grid.gsd_m
-    ge, gn = np.meshgrid(le, ln)
-    flat = np.column_stack([ge.ravel(), gn.ravel()])
-    a = frame.local_from_crs(np.column_stack([flat, np.zeros(len(flat))]))
-    b = frame.local_from_crs(np.column_stack([flat, np.full(len(flat), 1000.0)])) - a
-    wc = _hat(np.arange(bw) + 0.5, kc)
-    wr = _hat(np.arange(bh) + 0.5, kr)
-    shape = ge.shape
-    for k in range(3):
-        ak = (wr @ a[:, k].reshape(shape) @ wc.T).ravel()
-        bk = (wr @ b[:, k].reshape(shape) @ wc.T).ravel()
-        local[:, k] = ak + h * (bk / 1000.0)
-    local[~ok] = np.nan
-    return e, n, local
-
-
-def _knots(n: int, step: int) -> np.ndarray:
-    k = np.arange(0, n, step, dtype=float) + 0.5
-    return np.r_[k, n - 0.5] if k[-1] < n - 0.5 else (k if len(k) > 1 else np.r_[k, k + 1.0])
-
-
-def _hat(x: np.ndarray, knots: np.ndarray) -> np.ndarray:
-    """Weights (len(x) × len(knots)) of linear interpolation between increasing knots."""
-    k = np.clip(np.searchsorted(knots, x, side="right") - 1, 0, len(knots) - 2)
-    t = (x - knots[k]) / (knots[k + 1] - knots[k])
-    w = np.zeros((x.size, knots.size))
-    w[np.arange(x.size), k] = 1 - t
-    w[np.arange(x.size), k + 1] = t
-    return w
+    def in_order(self, jobs, compute: Callable, consume: Callable) -> None:
+        """``compute(*job)`` in the worker threads, ``consume(job, result)`` here, in the jobs'
+        order, with at most two jobs per thread in flight; an error (or a cancel) here or in a
+        worker stops the rest (queued jobs are dropped, running ones finished) and is raised."""
+        pending: deque[tuple[tuple, Future]] = deque()
+        pool = ThreadPoolExecutor(self.threads, thread_name_prefix="aerotri-ortho")
+        try:
+            for job in jobs:
+                self.check_cancel()
+                pending.append((job, pool.submit(compute, *job)))
+                while len(pending) > 2 * self.threads:
+                    j, f = pending.popleft()
+                    consume(j, f.result())
+            while pending:
+                j, f = pending.popleft()
+                consume(j, f.result())
+        finally:
+            for _, f in pending:
+                f.cancel()
+            pool.shutdown(wait=True)
 
 
 def _cast(values: np.ndarray, dtype: np.dtype) -> np.ndarray:
@@ -159,23 +211,41 @@ def _cast(values: np.ndarray, dtype: np.dtype) -> np.ndarray:
     return values.astype(dtype)
 
 
+def check_request(r: OrthoRequest) -> None:
+    """The request's options, each checked once (``aerotri_core.options``); the messages name the
+    parameter as the command line (``--gsd``) and Processing (``GSD``) know it."""
+    options.one_of("resampling", r.resampling, RESAMPLING)
+    options.one_of("compress", r.compress, COMPRESSION)
+    if r.compress == "jpeg":
+        options.integer("jpeg_quality", r.jpeg_quality, 1, 100)
+    block = options.integer("block_px", r.block_px, TILE_PX)
+    if block % TILE_PX:
+        raise InputError(f"block_px must be a positive multiple of {TILE_PX}, got {r.block_px!r}")
+    options.integer("threads", r.threads, 0, 256)
+    if r.gsd_m is not None:
+        options.positive("gsd", r.gsd_m, "metres")
+    if r.height_m is not None:
+        options.finite("height", r.height_m, "metres")
+    options.non_negative("fiducial_mask_mm", r.fiducial_mask_mm, "mm")
+    options.non_negative("edge_mask_mm", r.edge_mask_mm, "mm")
+    if r.max_pixels is not None:
+        options.positive("max_pixels", r.max_pixels)
+    if not (r.per_photo or r.mosaic):
+        raise InputError("nothing to write: ask for the photos' orthophotos, the mosaic, or both")
+
+
 def orthorectify(request: OrthoRequest, progress: Callable[[float, str], None] | None = None,
                  cancel: Callable[[], bool] | None = None) -> OrthoResult:
     """Orthophotos (one per photo) and/or a mosaic; see the module docstring.
 
-    :raises InputError: the project, solution, DEM or scans do not fit together (the message
-        names the file, photo or parameter).
+    :raises InputError: the options, project, solution, DEM or scans do not fit together, or the
+        output would be larger than the limit (the message names the file, photo or parameter).
+    :raises AerotriError: the output cannot be written (the fault named: disk full, quota, file size
+        limit, permission denied); nothing is left in ``out_dir``.
     :raises Cancelled: ``cancel()`` returned True (nothing is written).
     """
     r = request
-    if r.resampling not in RESAMPLING:
-        raise InputError(f"resampling must be one of {', '.join(RESAMPLING)}, got {r.resampling!r}")
-    if r.block_px <= 0 or r.block_px % TILE_PX:
-        raise InputError(f"block_px must be a positive multiple of {TILE_PX}, got {r.block_px}")
-    if r.gsd_m is not None and not (r.gsd_m > 0 and math.isfinite(r.gsd_m)):
-        raise InputError(f"--gsd must be a positive number of metres, got {r.gsd_m!r}")
-    if not (r.per_photo or r.mosaic):
-        raise InputError("nothing to write: ask for the photos' orthophotos, the mosaic, or both")
+    check_request(r)
     run = _Run(r, progress, cancel)
     project = read_project(r.project)
     solution = read_run_folder(Path(r.solution), project)
@@ -203,10 +273,13 @@ def orthorectify(request: OrthoRequest, progress: Callable[[float, str], None] |
                              "the orthophoto needs fiducials (film) or pixel_size_mm and image_size_px (digital)")
     geometries = solution.geometries(project, photos)
     surface = surface_for(r.dem, r.height_m, project.crs, ground, f"solution {r.solution}")
-    scans = {}
+    scans: dict[str, RasterReader] = {}
     try:
         for p in photos:
             scans[p] = open_scan(project.image_path(p), f"scan of photo {p}")
+            if r.compress == "jpeg" and scans[p].dtype != np.uint8:
+                raise InputError(f"compress = jpeg needs 8-bit scans; the scan of photo {p} is {scans[p].dtype} "
+                                 "(use compress = deflate)")
         return _orthorectify(run, project, photos, oriented, frame, surface, scans, geometries)
     finally:
         for s in scans.values():
@@ -214,16 +287,29 @@ def orthorectify(request: OrthoRequest, progress: Callable[[float, str], None] |
         surface.close()
 
 
+def size_limit_px(scan_pixels: int, max_pixels: float | None) -> float:
+    """The most pixels a run may write: ``max_pixels``, or 16 × the scans' pixels, at least 10⁹."""
+    if max_pixels is not None:
+        return float(max_pixels)
+    return max(MIN_LIMIT_PX, OVERSAMPLING_LIMIT * float(scan_pixels))
+
+
 def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, geometries) -> OrthoResult:
     r = run.r
-    projectors = {p: PhotoProjector(geometries[p], scans[p], r.fiducial_mask_mm, r.edge_mask_mm) for p in photos}
+    h_lo, h_hi = surface.range_m()
+    h_mid = 0.5 * (h_lo + h_hi)
+    projectors = {p: PhotoProjector(geometries[p], scans[p], r.fiducial_mask_mm, r.edge_mask_mm, frame, h_mid)
+                  for p in photos}
+    for p, pr in projectors.items():
+        if not (pr.lo_mm < pr.hi_mm).all():
+            raise InputError(f"edge_mask_mm = {r.edge_mask_mm:g} leaves nothing of the format of photo {p} "
+                             f"(its box is {pr.hi_mm[0] - pr.lo_mm[0] + 2 * r.edge_mask_mm:g} × "
+                             f"{pr.hi_mm[1] - pr.lo_mm[1] + 2 * r.edge_mask_mm:g} mm)")
     bands = {scans[p].n_bands for p in photos}
     dtypes = {scans[p].dtype for p in photos}
     if r.mosaic and (len(bands) > 1 or len(dtypes) > 1):
         raise InputError("the mosaic needs scans of one kind: " + ", ".join(
             f"{p}: {scans[p].n_bands} band(s) {scans[p].dtype}" for p in photos))
-    h_lo, h_hi = surface.range_m()
-    h_mid = 0.5 * (h_lo + h_hi)
     origin_h = frame.origin_enh[2]
 
     # scale and GSD
@@ -251,56 +337,251 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
             lam = (h - origin_h - c[2]) / d[:, 2]
             pts.append(frame.crs_from_local(c + lam[:, None] * d))
         allp = np.vstack(pts[:2])
+        if not np.isfinite(allp).all():
+            raise InputError(f"photo {p!r}: its footprint on the terrain cannot be computed (check the surface's "
+                             "heights and the solution's orientation)")
         pad = 2 * gsd + 0.002 * (oriented[p].centre_enh[2] - h_lo)  # earth curvature and rounding
         grids[p] = _snap(allp[:, 0].min() - pad, allp[:, 1].min() - pad, allp[:, 0].max() + pad,
                          allp[:, 1].max() + pad, gsd)
         rings[p] = pts[2][:, :2]
         pr.level = scans[p].level_for(gsd / native[p]) if gsd / native[p] >= 2 else 0
     mosaic_grid = _union([grids[p] for p in photos])
+    pixels = _check_size(r, photos, grids, mosaic_grid, scans, gsd)
     _check_coverage(surface, rings, r.dem)
 
-    photo_blocks = sum(len(list(_blocks(grids[p], r.block_px))) for p in photos) if r.per_photo else 0
-    mosaic_blocks = len(list(_blocks(mosaic_grid, r.block_px))) if r.mosaic else 0
-    run.total = photo_blocks + mosaic_blocks + (2 if r.mosaic else 0)
+    photo_blocks = sum(_n_blocks(grids[p], r.block_px) for p in photos) if r.per_photo else 0
+    mosaic_blocks = _n_blocks(mosaic_grid, r.block_px) if r.mosaic else 0
+    run.total = photo_blocks + mosaic_blocks + (2 if r.mosaic else 0) + (1 if r.balance else 0)
     out = Path(r.out_dir)
     wkt = frame.wkt
     coverage: dict[str, float] = {}
     written: dict[str, Path] = {}
     gains = {p: 1.0 for p in photos}
     mosaic_path = seam_path = None
-    with staged(out, ".aerotri-ortho-") as (stage, _moved):
+    stats = {p: _Stats() for p in photos}
+    files: list[str] = []
+    ctx = _Context(run, surface, projectors, oriented, gsd)
+    with staged(out, ".aerotri-ortho-", owned=owned) as (stage, _moved):
         if r.per_photo:
             for p in photos:
                 name = f"ortho_{p}.tif"
-                coverage[p] = _write_photo(run, stage / name, grids[p], projectors[p], frame, surface, wkt)
+                coverage[p] = ctx.write_photo(stage / name, out / name, grids[p], p, wkt, stats[p])
                 written[p] = out / name
+                files.append(name)
         if r.mosaic:
             if r.balance:
-                gains = _gains(run, mosaic_grid, projectors, oriented, frame, surface)
-            _write_mosaic(run, stage / "mosaic.tif", mosaic_grid, projectors, oriented, frame, surface, wkt, gains,
-                          grids)
+                gains = _gains(run, mosaic_grid, projectors, frame, surface)
+            mosaic_stats = _Stats()
+            if r.per_photo:
+                ctx.compose_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids,
+                                   {p: stage / f"ortho_{p}.tif" for p in photos}, wkt, gains)
+            else:
+                ctx.write_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids, wkt, gains,
+                                 mosaic_stats)
+                for s in stats.values():
+                    s.merge(mosaic_stats)  # the mosaic's blocks are the only computation
             n_poly = _seamlines(run, stage / "seamlines.geojson", mosaic_grid, projectors, oriented, frame, surface,
                                 wkt, photos)
             if n_poly == 0:
                 run.warnings.append("no photo sees the ground of the mosaic: the seamlines are empty")
             mosaic_path, seam_path = out / "mosaic.tif", out / "seamlines.geojson"
+            files += ["mosaic.tif", "seamlines.geojson"]
+        for p in photos:
+            if r.per_photo and coverage.get(p, 1.0) == 0.0:
+                run.warnings.append(f"photo {p}: no pixel of its orthophoto has data (check the scan, its "
+                                    "interior orientation and the masks)")
+        total = _Stats()
+        for s in stats.values():
+            total.merge(s)
+        if not r.per_photo:
+            total = mosaic_stats
+        files.append("ortho.json")
         report = {
             "gsd_m": gsd, "surface": surface.description, "crs": project.crs,
             "grid": {"x0_m": mosaic_grid.x0_m, "y0_m": mosaic_grid.y0_m, "width": mosaic_grid.width,
                      "height": mosaic_grid.height},
             "resampling": r.resampling,
+            "compression": {"method": r.compress, "jpeg_quality": r.jpeg_quality if r.compress == "jpeg" else None},
+            "threads": run.threads,
+            "size": {"pixels": pixels, "limit_pixels": size_limit_px(_scan_pixels(scans, photos), r.max_pixels)},
+            "interpolation": {"tolerance_px": lattice.TOLERANCE_PX,
+                              "table_error_px": max(pr.lattice.table.error_px for pr in projectors.values()),
+                              **total.report()},
             "photos": {p: {"raster": f"ortho_{p}.tif" if r.per_photo else None, "coverage": coverage.get(p),
-                           "native_gsd_m": native[p], "overview_level": projectors[p].level, "gain": gains[p]}
+                           "native_gsd_m": native[p], "overview_level": projectors[p].level, "gain": gains[p],
+                           "interpolation_error_px": stats[p].error_px if stats[p].checked else None,
+                           "interpolation_table_error_px": projectors[p].lattice.table.error_px}
                        for p in photos},
             "mosaic": "mosaic.tif" if r.mosaic else None,
             "seamlines": "seamlines.geojson" if r.mosaic else None,
+            "files": files,
             "warnings": run.warnings,
         }
         (stage / "ortho.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
     if run.progress_cb is not None:
         run.progress_cb(1.0, "done")
     return OrthoResult(written, mosaic_path, seam_path, out / "ortho.json", gsd, mosaic_grid, surface.description,
-                       coverage, gains, run.warnings)
+                       coverage, gains, run.warnings, total.error_px if total.checked else float("nan"), pixels,
+                       files)
+
+
+def _scan_pixels(scans: dict[str, RasterReader], photos: list[str]) -> int:
+    return sum(scans[p].width * scans[p].height for p in photos)
+
+
+def _check_size(r: OrthoRequest, photos, grids, mosaic_grid, scans, gsd: float) -> int:
+    """The pixels the run would write; refused (InputError) above ``size_limit_px``."""
+    per = sum(grids[p].width * grids[p].height for p in photos) if r.per_photo else 0
+    mos = mosaic_grid.width * mosaic_grid.height if r.mosaic else 0
+    pixels = per + mos
+    first = scans[photos[0]]
+    bytes_per_px = (first.n_bands + 1) * first.dtype.itemsize
+    scan_px = _scan_pixels(scans, photos)
+    limit = size_limit_px(scan_px, r.max_pixels)
+    if pixels > limit:
+        what = " and ".join(x for x in (f"{len(photos)} photo raster(s)" if r.per_photo else "",
+                                        f"a mosaic of {mosaic_grid.width} × {mosaic_grid.height}" if r.mosaic else "")
+                            if x)
+        rule = (f"max_pixels = {limit:.3g}" if r.max_pixels is not None else
+                f"{OVERSAMPLING_LIMIT} × the scans' pixels, at least {MIN_LIMIT_PX:.0e}")
+        raise InputError(f"the output would be {pixels:.3g} pixels ({what}; {pixels * bytes_per_px / 1e9:.3g} GB "
+                         f"before compression) at gsd = {gsd:g} m: {pixels / max(scan_px, 1):.3g} × the "
+                         f"{scan_px:.3g} pixels of the scans. The limit is {limit:.3g} pixels ({rule}); check gsd "
+                         "and the surface (height, the DEM's heights), or raise max_pixels")
+    return pixels
+
+
+class _Context:
+    """What the blocks of a run share: the request, the surface, the photos' projectors."""
+
+    def __init__(self, run: _Run, surface, projectors: dict[str, PhotoProjector], oriented, gsd: float):
+        self.run, self.surface, self.projectors, self.oriented, self.gsd = run, surface, projectors, oriented, gsd
+        first = next(iter(projectors.values())).scan
+        self.dtype, self.n_bands = first.dtype, first.n_bands
+
+    def _writer(self, path: Path, display: Path, grid: GridSpec, wkt: str, n_bands: int, dtype) -> GeoTiffWriter:
+        r = self.run.r
+        return GeoTiffWriter(path, grid.width, grid.height, n_bands, dtype, grid=grid, wkt=wkt, alpha=True,
+                             compress=r.compress, jpeg_quality=r.jpeg_quality, num_threads=self.run.threads,
+                             display=display)
+
+    # --- one photo -------------------------------------------------------------------------
+
+    def _photo_block(self, p: str, grid: GridSpec, col0: int, row0: int, bw: int, bh: int):
+        """(data bands × bh × bw, alpha, pixels with data, projection) of one block of a photo's raster."""
+        pr = self.projectors[p]
+        e, n = _axes(grid, col0, row0, bw, bh)
+        heights = self.surface.heights_grid(e, n)
+        b = pr.block(e, n, heights, self.surface.heights)
+        vals, good = pr.block_values(b, self.run.r.resampling)
+        data = _cast(vals, pr.scan.dtype).reshape(-1, bh, bw)
+        return data, np.where(good, 255, 0).astype(np.uint8).reshape(bh, bw), int(good.sum()), b.projection
+
+    def write_photo(self, path: Path, display: Path, grid: GridSpec, p: str, wkt: str, stats: _Stats) -> float:
+        pr = self.projectors[p]
+        seen = [0]
+        with self._writer(path, display, grid, wkt, pr.scan.n_bands, pr.scan.dtype) as w:
+            def consume(job, result):
+                data, alpha, n_good, proj = result
+                w.write(job[2], job[3], data, alpha=alpha)
+                seen[0] += n_good
+                stats.add(proj)
+                self.run.tick(f"orthophoto of {p}")
+
+            self.run.in_order(((p, grid, *b) for b in _blocks(grid, self.run.r.block_px)), self._photo_block,
+                              consume)
+            self.run.check_cancel()
+        return seen[0] / float(grid.width * grid.height)
+
+    # --- the mosaic from the photo rasters (no second resampling) ---------------------------
+
+    def compose_mosaic(self, path: Path, display: Path, grid: GridSpec, grids, rasters: dict[str, Path], wkt,
+                       gains) -> None:
+        readers = {p: open_raster(rasters[p], f"orthophoto of photo {p}") for p in rasters}
+        try:
+            offset = {p: (int(round((grid.x0_m - grids[p].x0_m) / grid.gsd_m)),
+                          int(round((grids[p].y0_m - grid.y0_m) / grid.gsd_m))) for p in rasters}
+
+            def block(col0, row0, bw, bh):
+                cands = [p for p in rasters if _intersects(grid, col0, row0, bw, bh, grids[p])]
+                e, n = _axes(grid, col0, row0, bw, bh)
+                ge, gn = np.meshgrid(e, n)
+                best = np.full((bh, bw), np.inf)
+                out = np.zeros((self.n_bands, bh, bw))
+                for p in cands:  # the photos' order: the first of equal distances wins, as in _choose
+                    data, ok = readers[p].read(col0 + offset[p][0], row0 + offset[p][1], bw, bh)
+                    c = self.oriented[p].centre_enh
+                    d2 = np.where(ok, (ge - c[0]) ** 2 + (gn - c[1]) ** 2, np.inf)
+                    take = d2 < best
+                    if take.any():
+                        best[take] = d2[take]
+                        out[:, take] = data[:, take] * gains[p] if gains[p] != 1.0 else data[:, take]
+                valid = np.isfinite(best)
+                return _cast(out, self.dtype), np.where(valid, 255, 0).astype(np.uint8)
+
+            self._write_blocks(path, display, grid, wkt, block)
+        finally:
+            for rd in readers.values():
+                rd.close()
+
+    # --- the mosaic computed directly (each pixel resampled once, from the photo chosen) ----
+
+    def write_mosaic(self, path: Path, display: Path, grid: GridSpec, grids, wkt, gains, stats: _Stats) -> None:
+        photos = list(self.projectors)
+        results: dict[tuple[int, int], list] = {}
+
+        def block(col0, row0, bw, bh):
+            cands = [p for p in photos if _intersects(grid, col0, row0, bw, bh, grids[p])]
+            out = np.zeros((self.n_bands, bw * bh))
+            valid = np.zeros(bw * bh, bool)
+            projs = []
+            if cands:
+                e, n = _axes(grid, col0, row0, bw, bh)
+                heights = self.surface.heights_grid(e, n)
+                ge, gn = np.meshgrid(e, n)
+                d2 = np.full((len(cands), bw * bh), np.inf)
+                pix = []
+                for k, p in enumerate(cands):
+                    b = self.projectors[p].block(e, n, heights, self.surface.heights)
+                    c = self.oriented[p].centre_enh
+                    d2[k] = np.where(b.valid, ((ge - c[0]) ** 2 + (gn - c[1]) ** 2).ravel(), np.inf)
+                    pix.append(b)
+                    projs.append(b.projection)
+                open_ = np.isfinite(d2).any(axis=0)
+                while open_.any():  # the nearest nadir first; a photo whose scan has no value here: the next
+                    k_best = np.argmin(d2, axis=0)
+                    for k, p in enumerate(cands):
+                        sel = open_ & (k_best == k)
+                        if not sel.any():
+                            continue
+                        vals, good = self.projectors[p].block_values(pix[k], self.run.r.resampling, sel)
+                        use = sel & good
+                        out[:, use] = vals[:, use] * gains[p]
+                        valid |= use
+                        open_ &= ~use
+                        d2[k, sel & ~good] = np.inf
+                    open_ &= np.isfinite(d2).any(axis=0)
+            results[(col0, row0)] = projs
+            return (_cast(out, self.dtype).reshape(self.n_bands, bh, bw),
+                    np.where(valid, 255, 0).astype(np.uint8).reshape(bh, bw))
+
+        def after(job):
+            for proj in results.pop((job[0], job[1]), []):
+                stats.add(proj)
+
+        self._write_blocks(path, display, grid, wkt, block, after)
+
+    def _write_blocks(self, path, display, grid, wkt, block, after=None) -> None:
+        with self._writer(path, display, grid, wkt, self.n_bands, self.dtype) as w:
+            def consume(job, result):
+                data, alpha = result
+                w.write(job[0], job[1], data, alpha=alpha)
+                if after is not None:
+                    after(job)
+                self.run.tick("mosaic")
+
+            self.run.in_order(_blocks(grid, self.run.r.block_px), block, consume)
+            self.run.check_cancel()
 
 
 def _check_coverage(surface, rings: dict[str, np.ndarray], dem) -> None:
@@ -334,25 +615,23 @@ def _inside(ring: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return inside
 
 
-def _write_photo(run: _Run, path: Path, grid: GridSpec, pr: PhotoProjector, frame, surface, wkt) -> float:
-    dtype = pr.scan.dtype
-    seen = 0
-    with GeoTiffWriter(path, grid.width, grid.height, pr.scan.n_bands, dtype, grid=grid, wkt=wkt, alpha=True) as w:
-        for col0, row0, bw, bh in _blocks(grid, run.r.block_px):
-            _e, _n, local = _ground_local(frame, grid, col0, row0, bw, bh, surface)
-            px, ok = pr.pixels(local)
-            vals, valid = pr.values(px, ok, run.r.resampling)
-            seen += int(valid.sum())
-            w.write(col0, row0, _cast(vals, dtype).reshape(-1, bh, bw),
-                    alpha=np.where(valid, 255, 0).astype(np.uint8).reshape(bh, bw))
-            run.tick(f"orthophoto of {pr.oriented.photo}")
-    return seen / float(grid.width * grid.height)
-
-
 def _intersects(a: GridSpec, col0, row0, bw, bh, b: GridSpec) -> bool:
     x0, y0 = a.x0_m + col0 * a.gsd_m, a.y0_m - row0 * a.gsd_m
     x1, y1 = x0 + bw * a.gsd_m, y0 - bh * a.gsd_m
     return not (x1 <= b.x0_m or x0 >= b.x0_m + b.width * b.gsd_m or y1 >= b.y0_m or y0 <= b.y0_m - b.height * b.gsd_m)
+
+
+def _ground_local(frame: LocalFrame, grid: GridSpec, col0, row0, bw, bh, surface):
+    """Output pixel centres of a window: E, N (bh × bw) and their local-frame points (N×3, NaN off
+    the surface), exactly (the coarse grids of the gains and the seamlines)."""
+    e1, n1 = _axes(grid, col0, row0, bw, bh)
+    e, n = np.meshgrid(e1, n1)
+    h = surface.heights_grid(e1, n1).ravel()
+    local = np.full((h.size, 3), np.nan)
+    ok = np.isfinite(h)
+    if ok.any():
+        local[ok] = frame.local_from_crs(np.column_stack([e.ravel()[ok], n.ravel()[ok], h[ok]]))
+    return e, n, local
 
 
 def _choose(e, n, local, projectors, oriented, candidates):
@@ -387,31 +666,6 @@ def _choose(e, n, local, projectors, oriented, candidates):
     return label, pxs
 
 
-def _write_mosaic(run, path, grid, projectors, oriented, frame, surface, wkt, gains, grids) -> None:
-    photos = list(projectors)
-    first = projectors[photos[0]].scan
-    dtype, nb = first.dtype, first.n_bands
-    with GeoTiffWriter(path, grid.width, grid.height, nb, dtype, grid=grid, wkt=wkt, alpha=True) as w:
-        for col0, row0, bw, bh in _blocks(grid, run.r.block_px):
-            cands = [p for p in photos if _intersects(grid, col0, row0, bw, bh, grids[p])]
-            out = np.zeros((nb, bw * bh))
-            valid = np.zeros(bw * bh, bool)
-            if cands:
-                e, n, local = _ground_local(frame, grid, col0, row0, bw, bh, surface)
-                label, pxs = _choose(e, n, local, projectors, oriented, cands)
-                for k, p in enumerate(cands):
-                    sel = label == k
-                    if not sel.any():
-                        continue
-                    vals, good = projectors[p].values(pxs[p], sel, run.r.resampling)
-                    use = sel & good
-                    out[:, use] = vals[:, use] * gains[p]
-                    valid |= use
-            w.write(col0, row0, _cast(out, dtype).reshape(nb, bh, bw),
-                    alpha=np.where(valid, 255, 0).astype(np.uint8).reshape(bh, bw))
-            run.tick("mosaic")
-
-
 def _coarse(grid: GridSpec, side: int) -> GridSpec:
     f = max(1, int(math.ceil(max(grid.width, grid.height) / side)))
     return GridSpec(grid.x0_m, grid.y0_m, grid.gsd_m * f, int(math.ceil(grid.width / f)),
@@ -423,6 +677,7 @@ def _seamlines(run, path, grid, projectors, oriented, frame, surface, wkt, photo
     cg = _coarse(grid, MAX_LABEL_PX)
     labels = np.full((cg.height, cg.width), -1, np.int32)
     for col0, row0, bw, bh in _blocks(cg, 512):
+        run.check_cancel()
         e, n, local = _ground_local(frame, cg, col0, row0, bw, bh, surface)
         label, _ = _choose(e, n, local, projectors, oriented, photos)
         labels[row0:row0 + bh, col0:col0 + bw] = label.reshape(bh, bw)
@@ -430,7 +685,7 @@ def _seamlines(run, path, grid, projectors, oriented, frame, surface, wkt, photo
     return polygonize_labels(labels, cg, wkt, photos, path)
 
 
-def _gains(run, grid, projectors, oriented, frame, surface) -> dict[str, float]:
+def _gains(run, grid, projectors, frame, surface) -> dict[str, float]:
     """Gains g_i with Σ log g_i = 0 that best equalise the mean grey value of every pair of
     overlapping photos over their common ground (least squares on log-means)."""
     photos = list(projectors)

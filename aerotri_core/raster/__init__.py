@@ -4,7 +4,8 @@
 written beside it); ``open_scan(path)`` also builds external overviews (``.ovr``) once for a
 big scan that has none; ``RasterReader.read`` reads one window of one overview level;
 ``sample`` resamples (bilinear or cubic) at arbitrary pixel positions from the window that
-covers them. ``GeoTiffWriter`` writes tiled, compressed GeoTIFF (``BIGTIFF=IF_SAFER``)
+covers them (``SampleWindow``: one window read once, resampled many times; ``sample_separable``:
+bilinear on a grid of separate columns and rows). ``GeoTiffWriter`` writes tiled, compressed GeoTIFF (``BIGTIFF=IF_SAFER``)
 block by block and builds its overviews. Pixel convention (docs/CONVENTIONS.md): x = column,
 y = row, origin at the top-left corner of the top-left pixel, so the centre of pixel
 (col, row) is at (col + 0.5, row + 0.5).
@@ -13,15 +14,18 @@ y = row, origin at the top-left corner of the top-left pixel, so the centre of p
 from __future__ import annotations
 
 from .gdal_raster import (
+    COMPRESSIONS,
     GeoTiffWriter,
     GridSpec,
     RasterReader,
+    SampleWindow,
     have_gdal,
     open_raster,
     open_scan,
     polygonize_labels,
     sample,
+    sample_separable,
 )
 
-__all__ = ["GeoTiffWriter", "GridSpec", "RasterReader", "have_gdal", "open_raster", "open_scan", "polygonize_labels",
-           "sample"]
+__all__ = ["COMPRESSIONS", "GeoTiffWriter", "GridSpec", "RasterReader", "SampleWindow", "have_gdal", "open_raster",
+           "open_scan", "polygonize_labels", "sample", "sample_separable"]

@@ -4,20 +4,34 @@ Reading: every dataset is opened read-only with GDAL's PAM switched off for this
 (``GDAL_PAM_ENABLED=NO``), so reading an archive scan never writes an ``.aux.xml`` beside
 it. Reads are windows of one overview level; nothing reads a whole band.
 
-Writing: tiled (256 × 256), DEFLATE-compressed GeoTIFF with ``BIGTIFF=IF_SAFER``, an alpha
-band where asked, and internal overviews (AVERAGE) built when the writer is closed. Blocks
-should be written aligned to the tiles (offsets and sizes multiples of ``TILE_PX``) so that
-every compressed tile is written once.
+Values are read as GDAL describes them: a float band's NaN is never a valid value (whether or
+not a nodata value is declared); a band's scale, offset and unit are exposed
+(``RasterReader.scales``, ``offsets``, ``units``) for the callers that need physical values (a
+DEM). A reader may be shared by threads: its reads are serialised by a lock.
+
+Writing: tiled (256 × 256) GeoTIFF with ``BIGTIFF=IF_SAFER``, DEFLATE (default) or JPEG
+(YCbCr for 3-band RGB), compressed by ``num_threads`` GDAL threads, an alpha band where asked
+(with JPEG: an internal mask instead, which JPEG cannot hold in a band), and internal overviews
+(AVERAGE) built once when the writer is closed. A block writes every band in one call, aligned
+to the tiles (offsets and sizes multiples of ``TILE_PX``) so that every tile is compressed once.
+
+Faults: GDAL's errors while writing are collected per call (a Python error handler for this
+thread, nothing on stderr) and raised as one ``AerotriError`` naming the file and the fault of
+the file system when there is one (disk full, quota, file size limit, permission denied:
+``atomic.FAULTS``); the unfinished file is deleted.
 
 Resampling (``sample``): bilinear, or cubic convolution with a = −0.5 (Keys 1981, "Cubic
 convolution interpolation for digital image processing", IEEE Trans. ASSP 29(6)), at
-continuous pixel positions (pixel centres at i + 0.5).
+continuous pixel positions (pixel centres at i + 0.5); ``sample_separable`` is the same bilinear
+interpolation on a grid of positions whose columns and rows are separate (a DEM under a
+north-up output grid in its own CRS), as two small matrix products.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import threading
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,10 +39,14 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..atomic import fault_of
+from ..errors import AerotriError, InputError
 
 TILE_PX = 256
 MAX_WINDOW_PX = 4096 * 4096  # a larger read is split into pieces
+CHUNK_PX = 32768  # positions resampled at a time: the temporaries (256 KiB each) stay in the cache
+COMPRESSIONS = ("deflate", "jpeg")
+JPEG_QUALITY = 90  # GDAL's default is 75; 90 keeps the texture of a scan (≈ 1/4 of DEFLATE's size for 8 bits)
 
 
 def have_gdal() -> bool:
@@ -61,6 +79,66 @@ def _quiet_no_pam():
     finally:
         gdal.PopErrorHandler()
         gdal.SetThreadLocalConfigOption("GDAL_PAM_ENABLED", old)
+
+
+class _Failures:
+    """GDAL's failures (CE_Failure, CE_Fatal) of this thread, collected instead of printed."""
+
+    def __init__(self):
+        self.messages: list[str] = []
+
+    def __call__(self, err_class, err_no, message) -> None:
+        if err_class >= 3 and len(self.messages) < 20:  # CE_Failure = 3, CE_Fatal = 4
+            self.messages.append(str(message).strip())
+
+
+@contextmanager
+def _collecting(config: dict[str, str] | None = None):
+    """Like ``_quiet_no_pam``, collecting the failures (yields (gdal, failures)); ``config``: thread-local
+    configuration options for the duration."""
+    gdal = _gdal()
+    options = {"GDAL_PAM_ENABLED": "NO", **(config or {})}
+    old = {k: gdal.GetThreadLocalConfigOption(k, None) for k in options}
+    for k, v in options.items():
+        gdal.SetThreadLocalConfigOption(k, v)
+    failures = _Failures()
+    gdal.PushErrorHandler(failures)
+    gdal.ErrorReset()
+    try:
+        yield gdal, failures
+    finally:
+        gdal.PopErrorHandler()
+        for k, v in old.items():
+            gdal.SetThreadLocalConfigOption(k, v)
+
+
+def write_fault(path, messages: list[str]) -> str:
+    """Why writing ``path`` failed, in words: the file system's fault when GDAL's messages (which
+    carry the system's ``strerror``), the file-size limit (``ulimit -f``) or the free space tell it,
+    else GDAL's own first messages."""
+    text = "; ".join(dict.fromkeys(m for m in messages if m))[:400] or "GDAL gave no reason"
+    fault = fault_of(None, text)
+    if fault is None:
+        fault = _limit_or_space(Path(path))
+    return f"{fault}; GDAL said: {text}" if fault else text
+
+
+def _limit_or_space(path: Path) -> str | None:
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+        if soft != resource.RLIM_INFINITY and path.exists() and path.stat().st_size >= soft - (1 << 20):
+            return f"the file size limit is reached (ulimit -f: {soft} bytes)"
+    except (ImportError, OSError, ValueError):
+        pass
+    try:
+        st = os.statvfs(path.parent)
+        if st.f_bavail * st.f_frsize < (1 << 20):
+            return "the disk is full (No space left on device)"
+    except (AttributeError, OSError):
+        pass
+    return None
 
 
 @dataclass(frozen=True)
@@ -103,6 +181,8 @@ class RasterReader:
     def __init__(self, path, what: str = "raster"):
         self.path = Path(path)
         self.what = what
+        self._lock = threading.RLock()
+        self._ds = None
         if not self.path.is_file():
             raise InputError(f"{what} {self.path} does not exist")
         with _quiet_no_pam() as gdal:
@@ -123,6 +203,9 @@ class RasterReader:
 
         self.dtype = np.dtype(gdal_array.GDALTypeCodeToNumericTypeCode(first.DataType))
         self.nodata = [ds.GetRasterBand(b).GetNoDataValue() for b in self.bands]
+        self.scales = [ds.GetRasterBand(b).GetScale() for b in self.bands]  # None: not set (1)
+        self.offsets = [ds.GetRasterBand(b).GetOffset() for b in self.bands]  # None: not set (0)
+        self.units = [ds.GetRasterBand(b).GetUnitType() or "" for b in self.bands]  # "" : not set
         gt = ds.GetGeoTransform(can_return_null=True)
         self.geotransform = tuple(gt) if gt is not None else None
         self.wkt = ds.GetProjection() or ""
@@ -163,8 +246,13 @@ class RasterReader:
         """One window of an overview level: (bands × h × w array in the raster's type, valid h × w).
 
         The window may reach beyond the raster: the part outside is 0 and not valid. Nodata
-        values, a zero alpha and a zero mask (GDAL's per-dataset mask band) are not valid either.
+        values, NaN (of a float band, declared nodata or not), a zero alpha and a zero mask (GDAL's
+        per-dataset mask band) are not valid either. Safe to call from several threads.
         """
+        with self._lock:
+            return self._read(col0, row0, w, h, level)
+
+    def _read(self, col0: int, row0: int, w: int, h: int, level: int) -> tuple[np.ndarray, np.ndarray]:
         if level == 0:
             width, height = self.width, self.height
         else:
@@ -187,8 +275,8 @@ class RasterReader:
                 nd = self.nodata[k]
                 if nd is not None and not math.isnan(nd):
                     valid[sl] &= arr != nd
-                elif nd is not None:
-                    valid[sl] &= ~np.isnan(arr)
+                if arr.dtype.kind in "fc":  # NaN is no value, declared nodata or not
+                    valid[sl] &= np.isfinite(arr)
             first = self._band(self.bands[0], level)
             flags = first.GetMaskFlags()
             if self.alpha_band is not None:
@@ -204,9 +292,10 @@ class RasterReader:
         return band if level == 0 else band.GetOverview(level - 1)
 
     def close(self) -> None:
-        if self._ds is not None:
-            with _quiet_no_pam():
-                self._ds = None
+        with self._lock:
+            if self._ds is not None:
+                with _quiet_no_pam():
+                    self._ds = None
 
     def __enter__(self) -> RasterReader:
         return self
@@ -264,35 +353,181 @@ def _sample_into(reader, u, v, method, level, width, height, values, valid, idx)
         for part in (order[:half], order[half:]):
             _sample_into(reader, u[part], v[part], method, level, width, height, values, valid, idx[part])
         return
-    data, ok = reader.read(c0, r0, c1 - c0, r1 - r0, level)
+    window = SampleWindow(reader, c0, r0, c1 - c0, r1 - r0, level)
+    for s in range(0, u.size, CHUNK_PX):  # in chunks: the temporaries stay small (no page faults)
+        part = slice(s, s + CHUNK_PX)
+        acc, good = window.interpolate(x[part], y[part], ix[part], iy[part], method)
+        values[:, idx[part]] = acc
+        valid[idx[part]] = good
+
+
+class SampleWindow:
+    """One window of one overview level, read once and resampled at many positions (``sample``'s
+    interpolation: the raster's border replicated, valid where every neighbour with a non-zero
+    weight is). ``col0``, ``row0``, ``w``, ``h`` in the level's pixels."""
+
+    def __init__(self, reader: RasterReader, col0: int, row0: int, w: int, h: int, level: int = 0):
+        self.level = level
+        self.fx, self.fy = reader.level_factor(level)
+        self.width, self.height = (reader.width, reader.height) if level == 0 else reader.overview_sizes[level - 1]
+        self.c0, self.r0 = col0, row0
+        data, ok = reader.read(col0, row0, w, h, level)
+        self.hw, self.hh = data.shape[2], data.shape[1]
+        self.flat_data, self.flat_ok = data.reshape(data.shape[0], -1), ok.ravel()
+        self.all_ok = bool(self.flat_ok.all())
+
+    @classmethod
+    def covering(cls, reader: RasterReader, cols: np.ndarray, rows: np.ndarray, method: str = "bilinear",
+                 level: int = 0) -> SampleWindow | None:
+        """The window that covers full-resolution positions (finite ones; None: none is finite)."""
+        fx, fy = reader.level_factor(level)
+        ok = np.isfinite(cols) & np.isfinite(rows)
+        if not ok.any():
+            return None
+        reach = (1, 3) if method == "cubic" else (0, 2)
+        lo_c, hi_c = np.floor(np.nanmin(cols[ok]) / fx - 0.5), np.floor(np.nanmax(cols[ok]) / fx - 0.5)
+        lo_r, hi_r = np.floor(np.nanmin(rows[ok]) / fy - 0.5), np.floor(np.nanmax(rows[ok]) / fy - 0.5)
+        c0, r0 = int(lo_c) - reach[0], int(lo_r) - reach[0]
+        return cls(reader, c0, r0, int(hi_c) + reach[1] - c0, int(hi_r) + reach[1] - r0, level)
+
+    def sample(self, cols: np.ndarray, rows: np.ndarray, method: str = "bilinear") -> tuple[np.ndarray, np.ndarray]:
+        """Values (bands × n) and validity (n,) at full-resolution positions (1-D, within the window
+        or off the raster: those are not valid)."""
+        u, v = np.asarray(cols, float), np.asarray(rows, float)
+        if self.fx != 1.0 or self.fy != 1.0:
+            u, v = u / self.fx, v / self.fy
+        with np.errstate(invalid="ignore"):
+            inside = (u >= 0) & (v >= 0) & (u <= self.width) & (v <= self.height)  # False for NaN
+        every = bool(inside.all())
+        x, y = (u - 0.5, v - 0.5) if every else (np.where(inside, u, 0.5) - 0.5, np.where(inside, v, 0.5) - 0.5)
+        ix, iy = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+        acc, good = self.interpolate(x, y, ix, iy, method)
+        return acc, (good if every else good & inside)
+
+    def interpolate(self, x, y, ix, iy, method):
+        """Values and validity at continuous indices x, y of the level (pixel centres at integers;
+        ix, iy = floor)."""
+        if method == "cubic":
+            offsets = range(-1, 3)
+        elif method == "bilinear":
+            offsets = range(0, 2)
+        else:
+            raise InputError(f"resampling must be bilinear or cubic, got {method!r}")
+        return _interpolate(self.flat_data, self.flat_ok, self.all_ok, x, y, ix, iy, self.c0, self.r0, self.hw,
+                            self.hh, self.width, self.height, offsets, method)
+
+
+def _interpolate(flat_data, flat_ok, all_ok, x, y, ix, iy, c0, r0, hw, hh, width, height, offsets, method):
+    """Bilinear or cubic values (bands × n) and validity (n,) at continuous indices x, y of a window."""
     # edge pixels: the raster's own border is replicated, so positions on the raster stay valid
     tx, ty = x - ix, y - iy
+    if method == "bilinear":
+        return _bilinear(flat_data, flat_ok, all_ok, tx, ty, ix, iy, c0, r0, hw, hh, width, height)
     if method == "cubic":
         wx, wy = _keys_weights(tx), _keys_weights(ty)
-        offsets = range(-1, 3)
-    elif method == "bilinear":
-        wx, wy = np.stack([1 - tx, tx]), np.stack([1 - ty, ty])
-        offsets = range(0, 2)
     else:
-        raise InputError(f"resampling must be bilinear or cubic, got {method!r}")
-    acc = np.zeros((data.shape[0], u.size))
-    good = np.ones(u.size, dtype=bool)
-    hw, hh = data.shape[2], data.shape[1]
-    flat_data, flat_ok = data.reshape(data.shape[0], -1), ok.ravel()
+        wx, wy = np.stack([1 - tx, tx]), np.stack([1 - ty, ty])
+    acc = np.zeros((flat_data.shape[0], x.size))
+    good = np.ones(x.size, dtype=bool)
     rows_at = [np.clip(np.clip(iy + oy, 0, height - 1) - r0, 0, hh - 1) * hw for oy in offsets]
     cols_at = [np.clip(np.clip(ix + ox, 0, width - 1) - c0, 0, hw - 1) for ox in offsets]
+    one_band = flat_data.shape[0] == 1
     for j, rr in enumerate(rows_at):
         for i, cc in enumerate(cols_at):
             flat = rr + cc
             w = wx[i] * wy[j]
-            acc += flat_data[:, flat] * w
-            good &= flat_ok[flat] | (w == 0)
-    values[:, idx] = acc
-    valid[idx] = good
+            if one_band:
+                acc[0] += flat_data[0].take(flat) * w
+            else:
+                acc += flat_data[:, flat] * w
+            if not all_ok:
+                good &= flat_ok.take(flat) | (w == 0)
+    return acc, good
+
+
+def _bilinear(flat_data, flat_ok, all_ok, tx, ty, ix, iy, c0, r0, hw, hh, width, height):
+    """``_interpolate``'s bilinear case with the fewest operations: the neighbours (ix, ix + 1) ×
+    (iy, iy + 1) clamped to the raster (its border replicated: ix = −1 or width − 1 at the edges
+    only) and to the window, the values interpolated along x, then y."""
+    ci0, ci1 = np.maximum(ix, 0), np.minimum(ix + 1, width - 1)
+    ri0, ri1 = np.maximum(iy, 0), np.minimum(iy + 1, height - 1)
+    ci0 -= c0
+    ci1 -= c0
+    ri0 -= r0
+    ri1 -= r0
+    if ci0.size and (ci0.min() < 0 or ci1.max() >= hw or ri0.min() < 0 or ri1.max() >= hh):
+        for a, n in ((ci0, hw), (ci1, hw), (ri0, hh), (ri1, hh)):
+            np.clip(a, 0, n - 1, out=a)
+    k00 = ri0 * hw
+    k10 = ri1 * hw
+    k01 = k00 + ci1
+    k11 = k10 + ci1
+    k00 += ci0
+    k10 += ci0
+    acc = np.empty((flat_data.shape[0], tx.size))
+    as_float = flat_data.dtype.kind != "f"  # integers: the differences below must not wrap around
+    for b in range(flat_data.shape[0]):
+        d = flat_data[b]
+        v00, v01, v10, v11 = d.take(k00), d.take(k01), d.take(k10), d.take(k11)
+        if as_float:
+            v00, v01, v10, v11 = (v.astype(np.float64) for v in (v00, v01, v10, v11))
+        top = v00 + tx * (v01 - v00)
+        acc[b] = top + ty * (v10 + tx * (v11 - v10) - top)
+    if all_ok:
+        return acc, np.ones(tx.size, dtype=bool)
+    x0, y0 = tx == 0, ty == 0  # a neighbour with weight 0 does not count
+    good = flat_ok.take(k00) & (flat_ok.take(k01) | x0) & (flat_ok.take(k10) | y0) & (flat_ok.take(k11) | x0 | y0)
+    return acc, good
+
+
+def sample_separable(reader: RasterReader, cols: np.ndarray, rows: np.ndarray, band: int = 0
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Bilinear values (len(rows) × len(cols), float64) and validity of one band at the positions
+    (cols[j], rows[i]) of a grid whose columns and rows are separate (full resolution).
+
+    The same interpolation and validity as ``sample(reader, cols, rows)`` on the mesh of the two
+    (the border replicated; valid where on the raster and every neighbour with a non-zero
+    weight is valid), computed along the columns, then along the rows, of the window read once.
+    """
+    cols, rows = np.asarray(cols, dtype=float), np.asarray(rows, dtype=float)
+    width, height = reader.width, reader.height
+    out = np.full((rows.size, cols.size), np.nan)
+    with np.errstate(invalid="ignore"):
+        in_c = (cols >= 0) & (cols <= width)
+        in_r = (rows >= 0) & (rows <= height)
+    if not (in_c.any() and in_r.any()):
+        return out, np.zeros(out.shape, dtype=bool)
+    c_lo, c_hi, tc, c0, nc = _axis_neighbours(np.where(in_c, cols, 0.5), width)
+    r_lo, r_hi, tr, r0, nr = _axis_neighbours(np.where(in_r, rows, 0.5), height)
+    data, ok = reader.read(c0, r0, nc, nr)
+    d = np.where(ok, data[band].astype(float), 0.0)
+    across = d[:, c_lo] + tc * (d[:, c_hi] - d[:, c_lo])  # (nr × len(cols))
+    values = across[r_lo] + tr[:, None] * (across[r_hi] - across[r_lo])
+    valid = in_r[:, None] & in_c[None, :]
+    if not ok.all():  # a neighbour with a non-zero weight that is not valid: no value
+        bad = ~ok
+        bad_c = (bad[:, c_lo] & (tc < 1)) | (bad[:, c_hi] & (tc > 0))
+        valid &= ~((bad_c[r_lo] & (tr < 1)[:, None]) | (bad_c[r_hi] & (tr > 0)[:, None]))
+    out[valid] = values[valid]
+    return out, valid
+
+
+def _axis_neighbours(pos: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """Bilinear neighbours along one raster axis of ``size`` pixels (pixel centres at i + 0.5, the
+    border replicated): the two indices into the window, the weight of the second, the window's
+    first index and length."""
+    x = pos - 0.5
+    i = np.floor(x).astype(np.int64)
+    t = x - i
+    lo = np.clip(i, 0, size - 1)
+    hi = np.clip(i + 1, 0, size - 1)
+    first = int(lo.min())
+    n = int(hi.max()) - first + 1
+    return lo - first, hi - first, t, first, n
 
 
 class GeoTiffWriter:
-    """A tiled, compressed GeoTIFF written block by block; overviews built on ``close``.
+    """A tiled, compressed GeoTIFF written block by block; overviews built once, on ``close``.
 
     :param path: the file to write (replaced if it exists).
     :param width, height: size in pixels.
@@ -301,80 +536,126 @@ class GeoTiffWriter:
     :param grid: georeferencing (None: a plain image in pixel space, e.g. a scan).
     :param wkt: the CRS (empty: none).
     :param nodata: the nodata value of the data bands (None: none).
+    :param alpha: an alpha band (0: no data, 255: data); with JPEG an internal mask instead.
+    :param compress: ``deflate`` (lossless, with a predictor) or ``jpeg`` (8-bit data only; YCbCr
+        for 3 bands; ``jpeg_quality`` 1–100).
+    :param num_threads: GDAL threads compressing tiles (GTiff ``NUM_THREADS``) and overviews.
+    :param display: how the file is named in messages (default ``path``; e.g. its final place
+        when ``path`` is in a staging folder).
+    :raises AerotriError: the file cannot be created or written (the fault named: disk full,
+        quota, file size limit, permission); the unfinished file is deleted.
     """
 
     def __init__(self, path, width: int, height: int, n_bands: int = 1, dtype=np.uint8,
                  grid: GridSpec | None = None, wkt: str = "", nodata: float | None = None,
-                 alpha: bool = False, compress: str = "DEFLATE"):
-        gdal = _gdal()
+                 alpha: bool = False, compress: str = "deflate", jpeg_quality: int = JPEG_QUALITY,
+                 num_threads: int = 1, display=None):
         from osgeo import gdal_array
 
         self.path = Path(path)
+        self.display = Path(display) if display is not None else self.path
         self.dtype = np.dtype(dtype)
-        self.n_bands, self.alpha = n_bands, alpha
+        self.n_bands = n_bands
         self.width, self.height = int(width), int(height)
-        integer = np.issubdtype(self.dtype, np.integer)
-        opts = ["TILED=YES", f"BLOCKXSIZE={TILE_PX}", f"BLOCKYSIZE={TILE_PX}", f"COMPRESS={compress}",
-                "BIGTIFF=IF_SAFER", f"PREDICTOR={2 if integer else 3}"]
-        total = n_bands + (1 if alpha else 0)
-        if alpha:
+        self.compress = str(compress).lower()
+        if self.compress not in COMPRESSIONS:
+            raise InputError(f"compress must be one of {', '.join(COMPRESSIONS)}, got {compress!r}")
+        jpeg = self.compress == "jpeg"
+        if jpeg and self.dtype != np.uint8:
+            raise InputError(f"{self.display}: JPEG compression needs 8-bit data; the data are {self.dtype} "
+                             "(use compress = deflate)")
+        self.mask = alpha and jpeg  # JPEG cannot hold an alpha band: an internal mask instead
+        self.alpha = alpha and not jpeg
+        self.num_threads = max(1, int(num_threads))
+        opts = ["TILED=YES", f"BLOCKXSIZE={TILE_PX}", f"BLOCKYSIZE={TILE_PX}", "BIGTIFF=IF_SAFER",
+                f"NUM_THREADS={self.num_threads}"]
+        if jpeg:
+            opts += ["COMPRESS=JPEG", f"JPEG_QUALITY={int(jpeg_quality)}"]
+        else:
+            integer = np.issubdtype(self.dtype, np.integer)
+            opts += ["COMPRESS=DEFLATE", f"PREDICTOR={2 if integer else 3}"]
+        self._overview_config = {"GDAL_NUM_THREADS": str(self.num_threads)}
+        if jpeg:
+            self._overview_config.update(JPEG_QUALITY_OVERVIEW=str(int(jpeg_quality)))
+        total = n_bands + (1 if self.alpha else 0)
+        if self.alpha:
             opts.append("ALPHA=YES")
         if n_bands == 3 and self.dtype == np.uint8:
-            opts.append("PHOTOMETRIC=RGB")
+            opts.append("PHOTOMETRIC=YCBCR" if jpeg else "PHOTOMETRIC=RGB")
+            if jpeg:
+                self._overview_config["PHOTOMETRIC_OVERVIEW"] = "YCBCR"
         elif total > 1:
             opts += ["PHOTOMETRIC=MINISBLACK", "INTERLEAVE=PIXEL"]
         gtype = gdal_array.NumericTypeCodeToGDALTypeCode(self.dtype.type)
-        with _quiet_no_pam():
+        self._ds = None
+        with _collecting({"GDAL_TIFF_INTERNAL_MASK": "YES"}) as (gdal, failures):
             drv = gdal.GetDriverByName("GTiff")
             if self.path.exists():
                 drv.Delete(str(self.path))
             ds = drv.Create(str(self.path), self.width, self.height, total, gtype, options=opts)
             if ds is None:
-                raise InputError(f"{self.path} cannot be created: {gdal.GetLastErrorMsg()}")
+                raise AerotriError(f"{self.display} cannot be created: {write_fault(self.path, failures.messages)}")
+            self._ds = ds
             if grid is not None:
                 ds.SetGeoTransform(grid.geotransform())
             if wkt:
                 ds.SetProjection(wkt)
-            if alpha:
+            if self.alpha:
                 ds.GetRasterBand(total).SetColorInterpretation(gdal.GCI_AlphaBand)
+            if self.mask:
+                ds.CreateMaskBand(gdal.GMF_PER_DATASET)
             if nodata is not None:
                 for b in range(1, n_bands + 1):
                     ds.GetRasterBand(b).SetNoDataValue(float(nodata))
-        self._ds = ds
+        self._check(failures, "creating")
+
+    def _check(self, failures: _Failures, doing: str) -> None:
+        if failures.messages:
+            msg = write_fault(self.path, failures.messages)
+            self.abort()
+            raise AerotriError(f"{self.display}: {doing} failed: {msg}")
 
     def write(self, col0: int, row0: int, data: np.ndarray, alpha: np.ndarray | None = None) -> None:
-        """Write a block: ``data`` bands × h × w (or h × w for one band); ``alpha`` h × w (0 or 255)."""
+        """Write a block: ``data`` bands × h × w (or h × w for one band); ``alpha`` h × w (0 or 255;
+        None: all 255). Every band (and the alpha) in one call, so that a tile is compressed once."""
         data = np.asarray(data)
         if data.ndim == 2:
             data = data[None]
-        with _quiet_no_pam() as gdal:
-            for k in range(self.n_bands):
-                if self._ds.GetRasterBand(k + 1).WriteArray(data[k].astype(self.dtype, copy=False), col0, row0):
-                    raise InputError(f"{self.path}: writing failed: {gdal.GetLastErrorMsg()}")
+        h, w = data.shape[1:]
+        a = None
+        if self.alpha or self.mask:
+            a = np.full((h, w), 255, np.uint8) if alpha is None else np.asarray(alpha)
+        with _collecting() as (_gdal_mod, failures):
             if self.alpha:
-                a = np.full(data.shape[1:], 255, np.uint8) if alpha is None else alpha
-                if self._ds.GetRasterBand(self.n_bands + 1).WriteArray(a.astype(self.dtype, copy=False), col0, row0):
-                    raise InputError(f"{self.path}: writing failed: {gdal.GetLastErrorMsg()}")
+                block = np.empty((self.n_bands + 1, h, w), self.dtype)
+                block[:self.n_bands] = data
+                block[self.n_bands] = a
+            else:
+                block = np.ascontiguousarray(data, dtype=self.dtype)
+            err = self._ds.WriteArray(block, col0, row0)
+            if self.mask and not err:
+                err = self._ds.GetRasterBand(1).GetMaskBand().WriteArray(a.astype(np.uint8, copy=False), col0, row0)
+            if err and not failures.messages:
+                failures.messages.append(f"writing the block at column {col0}, row {row0} returned {err}")
+        self._check(failures, "writing")
 
     def close(self, overviews: bool = True) -> None:
-        """Build the overviews (factors 2, 4, … down to one tile), flush and close."""
+        """Build the overviews (factors 2, 4, … down to one tile) once, flush and close."""
         if self._ds is None:
             return
-        with _quiet_no_pam() as gdal:
-            if overviews:
-                factors, f = [], 2
-                while max(self.width, self.height) / f >= TILE_PX / 2:
-                    factors.append(f)
-                    f *= 2
-                if factors:
-                    self._ds.FlushCache()
-                    if self._ds.BuildOverviews("AVERAGE", factors) != 0:
-                        raise InputError(f"{self.path}: overviews failed: {gdal.GetLastErrorMsg()}")
+        with _collecting(self._overview_config) as (_gdal_mod, failures):
             self._ds.FlushCache()
-            self._ds = None
+            if overviews and not failures.messages:
+                factors = overview_factors(self.width, self.height)
+                if factors and self._ds.BuildOverviews("AVERAGE", factors) != 0 and not failures.messages:
+                    failures.messages.append("building the overviews failed")
+            if not failures.messages:
+                self._ds.FlushCache()
+                self._ds = None  # the last write (the directory) happens here
+        self._check(failures, "writing" if self._ds is not None else "closing")
 
     def abort(self) -> None:
-        """Close and delete the unfinished file."""
+        """Close and delete the unfinished file (nothing is reported: the file is gone)."""
         with _quiet_no_pam():
             self._ds = None
         try:
@@ -390,6 +671,15 @@ class GeoTiffWriter:
             self.close()
         else:
             self.abort()
+
+
+def overview_factors(width: int, height: int) -> list[int]:
+    """2, 4, 8, … while the overview is at least half a tile on its longer side."""
+    factors, f = [], 2
+    while max(width, height) / f >= TILE_PX / 2:
+        factors.append(f)
+        f *= 2
+    return factors
 
 
 def open_raster(path, what: str = "raster") -> RasterReader:
