@@ -1,11 +1,13 @@
 """``aerotri ortho PROJECT --solution RUN_DIR --out DIR …``: orthophotos and a mosaic.
 
-A thin shell over ``aerotri_core.ortho.orthorectify``; exit 0 written, 2 bad input.
+A thin shell over ``aerotri_core.ortho.orthorectify``; exit 0 written, 2 bad input or an output
+that cannot be written (the fault named: disk full, quota, file size limit, permission).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 GDAL_CACHE_BYTES = 256 << 20  # the command owns its process: bound GDAL's block cache
@@ -30,8 +32,16 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--photos", nargs="+", metavar="ID", help="only these photos")
     ap.add_argument("--resampling", choices=["bilinear", "cubic"], default="bilinear",
                     help="resampling of the scans (default bilinear)")
-    ap.add_argument("--fiducial-mask-mm", type=float, default=4.0, help="radius masked around each fiducial mark")
-    ap.add_argument("--edge-mask-mm", type=float, default=1.0, help="width masked inside the format edge")
+    ap.add_argument("--fiducial-mask-mm", type=float, default=4.0,
+                    help="radius masked around each fiducial mark (mm; 0: none)")
+    ap.add_argument("--edge-mask-mm", type=float, default=1.0,
+                    help="width masked inside the format edge (mm; 0: the marks' box or the sensor itself)")
+    ap.add_argument("--compress", choices=["deflate", "jpeg"], default="deflate",
+                    help="deflate (lossless, default) or jpeg (8-bit scans; YCbCr for RGB; an internal mask)")
+    ap.add_argument("--jpeg-quality", type=int, default=90, help="JPEG quality 1-100 (default 90)")
+    ap.add_argument("--threads", type=int, default=0, help="threads computing and compressing (default 0: one per core)")
+    ap.add_argument("--max-pixels", type=float,
+                    help="the most pixels the rasters may hold together (default: 16 × the scans', at least 1e9)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -43,6 +53,8 @@ def execute(args: argparse.Namespace) -> int:
 
     if gdal.GetCacheMax() > GDAL_CACHE_BYTES:
         gdal.SetCacheMax(GDAL_CACHE_BYTES)
+    if hasattr(signal, "SIGXFSZ"):  # a file-size limit (ulimit -f) makes the write fail (EFBIG), named, not a kill
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     last: dict[str, str | None] = {"msg": None}
 
     def show(fraction: float, message: str) -> None:
@@ -54,10 +66,12 @@ def execute(args: argparse.Namespace) -> int:
                                     height_m=args.height, gsd_m=args.gsd, photos=args.photos,
                                     per_photo=not args.no_photos, mosaic=args.mosaic, balance=args.balance,
                                     resampling=args.resampling, fiducial_mask_mm=args.fiducial_mask_mm,
-                                    edge_mask_mm=args.edge_mask_mm), progress=show)
+                                    edge_mask_mm=args.edge_mask_mm, threads=args.threads, compress=args.compress,
+                                    jpeg_quality=args.jpeg_quality, max_pixels=args.max_pixels), progress=show)
     if not args.quiet:
         print(f"ortho: GSD {res.gsd_m:g} m, surface: {res.surface}; {len(res.photo_rasters)} photo raster(s)"
-              f"{', mosaic.tif, seamlines.geojson' if res.mosaic else ''}, ortho.json -> {args.out}", file=sys.stderr)
+              f"{', mosaic.tif, seamlines.geojson' if res.mosaic else ''}, ortho.json -> {args.out} "
+              f"(interpolation within {res.interpolation_error_px:.2g} px of the exact projection)", file=sys.stderr)
         for w in res.warnings:
             print(f"warning: {w}", file=sys.stderr)
     return 0

@@ -219,6 +219,9 @@ class LatticeProjector:
         col = np.empty((bh, bw))
         row = np.empty((bh, bw))
         front = np.empty((bh, bw), bool)
+        none = np.isnan(heights)
+        if none.any():  # no height, no ground: computed at a height of the terrain, then not in front
+            heights = np.where(none, self.height_m, heights)
         rows_per = max(1, CHUNK_PX // max(bw, 1))
         for i in range(len(kr) - 1):  # between two lattice rows: fields linear down the rows
             first, last = int(kr[i]), (int(kr[i + 1]) if i + 2 < len(kr) else bh - 1)
@@ -242,6 +245,8 @@ class LatticeProjector:
                         s = np.where(fr, -self.f / uz, 0.0)  # collinearity: (x, y) = −f (u_x, u_y) / u_z
                         col[r0:r1], row[r0:r1] = self.table((v[0] + h * v[3]) * s, (v[1] + h * v[4]) * s)
                 front[r0:r1] = fr
+        if none.any():
+            front &= ~none
         return col, row, front
 
     # --- the check and the exact chain -------------------------------------------------

@@ -61,6 +61,7 @@ BALANCE_SAMPLES = 256  # a side of the lattice the gains are estimated on
 COVERAGE_LATTICE = 24  # DEM coverage is checked on this many positions a side per photo
 OVERSAMPLING_LIMIT = 16  # default limit of the output: 16 × the scans' pixels (a GSD of ¼ the native in area)
 MIN_LIMIT_PX = 1e9  # … and never below a gigapixel
+LOW_COVERAGE = 0.25  # a photo raster with less data than this is warned about (the box of a footprint has ≥ 50 %)
 OWN_NAMES = ("mosaic.tif", "seamlines.geojson", "ortho.json")
 
 
@@ -280,11 +281,42 @@ def orthorectify(request: OrthoRequest, progress: Callable[[float, str], None] |
             if r.compress == "jpeg" and scans[p].dtype != np.uint8:
                 raise InputError(f"compress = jpeg needs 8-bit scans; the scan of photo {p} is {scans[p].dtype} "
                                  "(use compress = deflate)")
-        return _orthorectify(run, project, photos, oriented, frame, surface, scans, geometries)
+            _check_scan_size(p, scans[p], geometries[p])
+        return _orthorectify(run, project, photos, oriented, frame, surface, scans, geometries, ground)
     finally:
         for s in scans.values():
             s.close()
         surface.close()
+
+
+SCAN_SIZE_TOLERANCE = 0.02  # a digital image may differ this much (relative) from the camera's image_size_px
+MARK_MARGIN = 0.02  # a film's fiducial marks may lie this far (of the scan's size) beyond its edge
+
+
+def _check_scan_size(photo: str, scan: RasterReader, geometry) -> None:
+    """The scan is the image the geometry describes: a digital image of the camera's
+    ``image_size_px``; a film scan on which the fitted interior orientation puts the calibrated
+    fiducial marks (another resolution or another photo's scan would put them elsewhere)."""
+    cam = geometry.model.camera
+    if cam.kind == CameraKind.DIGITAL:
+        w, h = cam.image_size_px
+        if abs(scan.width / w - 1) > SCAN_SIZE_TOLERANCE or abs(scan.height / h - 1) > SCAN_SIZE_TOLERANCE:
+            raise InputError(f"photo {photo}: its image {scan.path} is {scan.width} × {scan.height} px but the camera "
+                             f"{cam.name!r} has image_size_px = [{w}, {h}]; give the full-size image, or correct "
+                             "the camera")
+        return
+    if cam.kind != CameraKind.FILM:
+        return
+    names = list(cam.fiducials_mm)
+    px = geometry.model.measured_from_fiducial_mm(np.array([cam.fiducials_mm[m] for m in names]))
+    mx, my = MARK_MARGIN * scan.width, MARK_MARGIN * scan.height
+    off = (px[:, 0] < -mx) | (px[:, 0] > scan.width + mx) | (px[:, 1] < -my) | (px[:, 1] > scan.height + my)
+    if off.any():
+        k = int(np.flatnonzero(off)[0])
+        raise InputError(f"photo {photo}: the fitted interior orientation puts fiducial mark {names[k]!r} at scan px "
+                         f"({px[k, 0]:.0f}, {px[k, 1]:.0f}), off its scan {scan.path} ({scan.width} × {scan.height} "
+                         "px): the scan is not the one the fiducial table was measured on (another resolution, or "
+                         "another photo's scan)")
 
 
 def size_limit_px(scan_pixels: int, max_pixels: float | None) -> float:
@@ -294,7 +326,7 @@ def size_limit_px(scan_pixels: int, max_pixels: float | None) -> float:
     return max(MIN_LIMIT_PX, OVERSAMPLING_LIMIT * float(scan_pixels))
 
 
-def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, geometries) -> OrthoResult:
+def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, geometries, ground) -> OrthoResult:
     r = run.r
     h_lo, h_hi = surface.range_m()
     h_mid = 0.5 * (h_lo + h_hi)
@@ -311,6 +343,8 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
         raise InputError("the mosaic needs scans of one kind: " + ", ".join(
             f"{p}: {scans[p].n_bands} band(s) {scans[p].dtype}" for p in photos))
     origin_h = frame.origin_enh[2]
+
+    _check_surface_height(surface, ground, oriented, photos, h_lo, h_hi)
 
     # scale and GSD
     native = {}
@@ -387,9 +421,9 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
             mosaic_path, seam_path = out / "mosaic.tif", out / "seamlines.geojson"
             files += ["mosaic.tif", "seamlines.geojson"]
         for p in photos:
-            if r.per_photo and coverage.get(p, 1.0) == 0.0:
-                run.warnings.append(f"photo {p}: no pixel of its orthophoto has data (check the scan, its "
-                                    "interior orientation and the masks)")
+            if r.per_photo and coverage.get(p, 1.0) < LOW_COVERAGE:
+                run.warnings.append(f"photo {p}: only {coverage[p]:.0%} of its orthophoto has data (check the scan, "
+                                    "its interior orientation and the masks)")
         total = _Stats()
         for s in stats.values():
             total.merge(s)
@@ -582,6 +616,26 @@ class _Context:
 
             self.run.in_order(_blocks(grid, self.run.r.block_px), block, consume)
             self.run.check_cancel()
+
+
+SURFACE_DISTANCE = 0.5  # the surface may lie this fraction of the cameras' height above the ground points away
+
+
+def _check_surface_height(surface, ground, oriented, photos, h_lo: float, h_hi: float) -> None:
+    """The surface lies near the ground the solution's points were triangulated at: farther from
+    their heights than half the cameras' height above them (a height in feet taken as metres, a
+    sign lost, a DEM of another place) is refused; without ground points it is not checked."""
+    if ground is None or not len(ground):
+        return
+    med = float(np.median(ground[:, 2]))
+    above = float(np.median([oriented[p].centre_enh[2] for p in photos])) - med
+    if above <= 0:
+        return
+    dist = max(h_lo - med, med - h_hi, 0.0)
+    if dist > SURFACE_DISTANCE * above:
+        raise InputError(f"the surface ({surface.description}; heights {h_lo:.6g} … {h_hi:.6g} m) is {dist:.6g} m from "
+                         f"the solution's ground points (median height {med:.6g} m, the cameras {above:.6g} m above "
+                         "them); check height, or the DEM's heights and vertical reference")
 
 
 def _check_coverage(surface, rings: dict[str, np.ndarray], dem) -> None:

@@ -31,6 +31,7 @@ from ..core import AerotriError, missing_dependency, module
 from .base import AerotriAlgorithm
 
 RESAMPLING = ["bilinear", "cubic"]
+COMPRESS = ["deflate", "jpeg"]
 
 
 class OrthorectifyAlgorithm(AerotriAlgorithm):
@@ -47,6 +48,11 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
     PER_PHOTO = "PER_PHOTO"
     BALANCE = "BALANCE"
     FIDUCIAL_MASK_MM = "FIDUCIAL_MASK_MM"
+    EDGE_MASK_MM = "EDGE_MASK_MM"
+    COMPRESS = "COMPRESS"
+    JPEG_QUALITY = "JPEG_QUALITY"
+    MAX_PIXELS = "MAX_PIXELS"
+    THREADS = "THREADS"
     OUTPUT_FOLDER = "OUTPUT_FOLDER"
     OUTPUT_MOSAIC = "OUTPUT_MOSAIC"
     OUTPUT_SEAMLINES = "OUTPUT_SEAMLINES"
@@ -72,8 +78,13 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
             "<b>PHOTOS</b>: photo ids (comma or space separated); empty = all.<br>"
             "<b>MOSAIC</b>: mosaic.tif (each pixel from the photo whose nadir is nearest) and seamlines; "
             "<b>PER_PHOTO</b>: ortho_{photo}.tif each; <b>BALANCE</b>: gain balancing in the mosaic.<br>"
-            "<b>FIDUCIAL_MASK_MM</b>: radius left out around each fiducial mark.<br>"
-            "Outputs: GeoTIFF in the project CRS, tiled, compressed, with overviews and an alpha band."
+            "<b>FIDUCIAL_MASK_MM</b>: radius left out around each fiducial mark (0: none); <b>EDGE_MASK_MM</b>: "
+            "width left out inside the format edge.<br>"
+            "<b>COMPRESS</b>: 0 DEFLATE (lossless), 1 JPEG (8-bit scans, YCbCr for RGB; <b>JPEG_QUALITY</b>). "
+            "<b>MAX_PIXELS</b>: the most pixels the rasters may hold (0: 16 × the scans', at least 10⁹). "
+            "<b>THREADS</b>: 0 = one per core.<br>"
+            "Outputs: GeoTIFF in the project CRS, tiled, compressed, with overviews and an alpha band (JPEG: "
+            "an internal mask)."
         )
 
     def initAlgorithm(self, config=None) -> None:  # noqa: N802 - QGIS API name
@@ -101,6 +112,20 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
         self.addParameter(QgsProcessingParameterNumber(
             self.FIDUCIAL_MASK_MM, self.tr("Radius masked around the fiducial marks (mm)"),
             QgsProcessingParameterNumber.Double, defaultValue=4.0, minValue=0.0))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.EDGE_MASK_MM, self.tr("Width masked inside the format edge (mm)"), QgsProcessingParameterNumber.Double,
+            defaultValue=1.0, minValue=0.0))
+        self.addParameter(QgsProcessingParameterEnum(self.COMPRESS, self.tr("Compression"), options=COMPRESS,
+                                                     defaultValue=0))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.JPEG_QUALITY, self.tr("JPEG quality (1-100)"), QgsProcessingParameterNumber.Integer,
+            defaultValue=90, minValue=1, maxValue=100))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.MAX_PIXELS, self.tr("Most pixels of the output (0 = 16 × the scans', at least 1e9)"),
+            QgsProcessingParameterNumber.Double, defaultValue=0.0, minValue=0.0))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.THREADS, self.tr("Threads (0 = one per core)"), QgsProcessingParameterNumber.Integer,
+            defaultValue=0, minValue=0))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
         self.addOutput(QgsProcessingOutputRasterLayer(self.OUTPUT_MOSAIC, self.tr("Mosaic")))
         self.addOutput(QgsProcessingOutputVectorLayer(self.OUTPUT_SEAMLINES, self.tr("Seamlines"),
@@ -134,7 +159,12 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
             mosaic=self.parameterAsBool(parameters, self.MOSAIC, context),
             balance=self.parameterAsBool(parameters, self.BALANCE, context),
             resampling=RESAMPLING[self.parameterAsEnum(parameters, self.RESAMPLING, context)],
-            fiducial_mask_mm=self.parameterAsDouble(parameters, self.FIDUCIAL_MASK_MM, context))
+            fiducial_mask_mm=self.parameterAsDouble(parameters, self.FIDUCIAL_MASK_MM, context),
+            edge_mask_mm=self.parameterAsDouble(parameters, self.EDGE_MASK_MM, context),
+            compress=COMPRESS[self.parameterAsEnum(parameters, self.COMPRESS, context)],
+            jpeg_quality=self.parameterAsInt(parameters, self.JPEG_QUALITY, context),
+            max_pixels=self.parameterAsDouble(parameters, self.MAX_PIXELS, context) or None,
+            threads=self.parameterAsInt(parameters, self.THREADS, context))
         last = {"message": None}
 
         def progress(fraction: float, message: str) -> None:
