@@ -39,7 +39,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--compress", choices=["deflate", "jpeg"], default="deflate",
                     help="deflate (lossless, default) or jpeg (8-bit scans; YCbCr for RGB; an internal mask)")
     ap.add_argument("--jpeg-quality", type=int, default=90, help="JPEG quality 1-100 (default 90)")
-    ap.add_argument("--threads", type=int, default=0, help="threads computing and compressing (default 0: one per core)")
+    ap.add_argument("--threads", type=int, default=0,
+                    help="threads computing and compressing (default 0: one per core)")
     ap.add_argument("--max-pixels", type=float,
                     help="the most pixels the rasters may hold together (default: 16 × the scans', at least 1e9)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

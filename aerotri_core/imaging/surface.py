@@ -253,7 +253,8 @@ class DemSurface:
         ge, gn = np.meshgrid(ke, kn)
         x, y = self._dem_xy(ge.ravel(), gn.ravel())
         c, r = self.grid.pixel_of(x, y)
-        ic, ir = Interval.between(np.arange(e_m.size, dtype=float), kc), Interval.between(np.arange(n_m.size, dtype=float), kr)
+        ic = Interval.between(np.arange(e_m.size, dtype=float), kc)
+        ir = Interval.between(np.arange(n_m.size, dtype=float), kr)
         shape = ge.shape
 
         def mesh(v):

@@ -119,13 +119,15 @@ class LatticeProjector:
 
     :param geometry: the photo's chain.
     :param frame: the solve's local frame.
-    :param lo_mm, hi_mm, pixel_mm: the format box and the scan pixel (``ImageTable``).
+    :param lo_mm, hi_mm, pixel_mm: the format box and the scan pixel (``ImageTable``); the check
+        compares the positions within the box only (beyond it the orthophoto has no data).
     :param height_m: a height of the terrain (the lattice's b is taken around it).
     """
 
     def __init__(self, geometry: PhotoGeometry, frame: LocalFrame, lo_mm, hi_mm, pixel_mm: float, height_m: float,
                  tolerance_px: float = TOLERANCE_PX):
         self.geometry, self.frame = geometry, frame
+        self.lo_mm, self.hi_mm = np.asarray(lo_mm, float), np.asarray(hi_mm, float)  # the format box, fiducial mm
         self.table = ImageTable(geometry, lo_mm, hi_mm, pixel_mm)
         self.height_m = float(height_m)
         self.tolerance_px = tolerance_px
@@ -176,9 +178,12 @@ class LatticeProjector:
         for hh in (float(h.min()), float(h.max())):
             uz = p[2] + hh * q[2]
             ok = uz < 0
-            xy.append(np.column_stack([(-self.f * (p[0] + hh * q[0]) / uz)[ok], (-self.f * (p[1] + hh * q[1]) / uz)[ok]]))
+            x, y = -self.f * (p[0] + hh * q[0]) / uz, -self.f * (p[1] + hh * q[1]) / uz
+            xy.append(np.column_stack([x[ok], y[ok]]))
         pts = np.vstack(xy)
-        if len(pts) < 3:
+        near = (pts >= self.lo_mm - LOOKUP_MARGIN_MM).all(axis=1) & (pts <= self.hi_mm + LOOKUP_MARGIN_MM).all(axis=1)
+        pts = pts[near]
+        if len(pts) < 3:  # the block sees (almost) nothing of the format: the table, which reaches beyond it
             return None
         exact = self.geometry.model.measured_from_ideal(pts)
         mean = pts.mean(axis=0)
@@ -265,8 +270,12 @@ class LatticeProjector:
             return 0.0, 0
         local = self.frame.local_from_crs(np.column_stack([ge.ravel()[ok], gn.ravel()[ok], h[ok]]))
         exact, front = self.geometry.measured_from_local(local)
+        on = front.copy()  # only where the photo can see: within the format (its data are masked beyond)
+        if on.any():
+            fid = self.geometry.model.fiducial_mm_from_measured(exact[on])
+            on[on] = ((fid >= self.lo_mm).all(axis=1) & (fid <= self.hi_mm).all(axis=1))
         got = np.column_stack([col[np.ix_(ir, ic)].ravel()[ok], row[np.ix_(ir, ic)].ravel()[ok]])
-        d = np.hypot(*(got[front] - exact[front]).T)
+        d = np.hypot(*(got[on] - exact[on]).T)
         return (float(d.max()) if d.size else 0.0), int(d.size)
 
     def exact(self, e_m: np.ndarray, n_m: np.ndarray, exact_heights) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -439,12 +439,12 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
             "threads": run.threads,
             "size": {"pixels": pixels, "limit_pixels": size_limit_px(_scan_pixels(scans, photos), r.max_pixels)},
             "interpolation": {"tolerance_px": lattice.TOLERANCE_PX,
-                              "table_error_px": max(pr.lattice.table.error_px for pr in projectors.values()),
+                              "table_error_px": max(_table_error(pr) for pr in projectors.values()),
                               **total.report()},
             "photos": {p: {"raster": f"ortho_{p}.tif" if r.per_photo else None, "coverage": coverage.get(p),
                            "native_gsd_m": native[p], "overview_level": projectors[p].level, "gain": gains[p],
                            "interpolation_error_px": stats[p].error_px if stats[p].checked else None,
-                           "interpolation_table_error_px": projectors[p].lattice.table.error_px}
+                           "interpolation_table_error_px": _table_error(projectors[p])}
                        for p in photos},
             "mosaic": "mosaic.tif" if r.mosaic else None,
             "seamlines": "seamlines.geojson" if r.mosaic else None,
@@ -457,6 +457,12 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
     return OrthoResult(written, mosaic_path, seam_path, out / "ortho.json", gsd, mosaic_grid, surface.description,
                        coverage, gains, run.warnings, total.error_px if total.checked else float("nan"), pixels,
                        files)
+
+
+def _table_error(pr: PhotoProjector) -> float:
+    """The largest error of a photo's image-plane table (``lattice.ImageTable``), px."""
+    assert pr.lattice is not None
+    return pr.lattice.table.error_px
 
 
 def _scan_pixels(scans: dict[str, RasterReader], photos: list[str]) -> int:

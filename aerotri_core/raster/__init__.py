@@ -5,10 +5,10 @@ written beside it); ``open_scan(path)`` also builds external overviews (``.ovr``
 big scan that has none; ``RasterReader.read`` reads one window of one overview level;
 ``sample`` resamples (bilinear or cubic) at arbitrary pixel positions from the window that
 covers them (``SampleWindow``: one window read once, resampled many times; ``sample_separable``:
-bilinear on a grid of separate columns and rows). ``GeoTiffWriter`` writes tiled, compressed GeoTIFF (``BIGTIFF=IF_SAFER``)
-block by block and builds its overviews. Pixel convention (docs/CONVENTIONS.md): x = column,
-y = row, origin at the top-left corner of the top-left pixel, so the centre of pixel
-(col, row) is at (col + 0.5, row + 0.5).
+bilinear on a grid of separate columns and rows). ``GeoTiffWriter`` writes tiled, compressed
+GeoTIFF (``BIGTIFF=IF_SAFER``) block by block and builds its overviews. Pixel convention
+(docs/CONVENTIONS.md): x = column, y = row, origin at the top-left corner of the top-left pixel,
+so the centre of pixel (col, row) is at (col + 0.5, row + 0.5).
 """
 
 from __future__ import annotations

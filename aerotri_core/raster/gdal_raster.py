@@ -114,23 +114,36 @@ def _collecting(config: dict[str, str] | None = None):
 
 def write_fault(path, messages: list[str]) -> str:
     """Why writing ``path`` failed, in words: the file system's fault when GDAL's messages (which
-    carry the system's ``strerror``), the file-size limit (``ulimit -f``) or the free space tell it,
-    else GDAL's own first messages."""
-    text = "; ".join(dict.fromkeys(m for m in messages if m))[:400] or "GDAL gave no reason"
-    fault = fault_of(None, text)
+    carry the system's ``strerror``), the file-size limit (``ulimit -f``) or the free space tell it
+    (with GDAL's first message), else GDAL's own messages."""
+    unique = list(dict.fromkeys(m for m in messages if m))
+    text = "; ".join(unique)[:400] or "GDAL gave no reason"
+    fault = fault_of(None, text) or _limit_or_space(Path(path))
     if fault is None:
-        fault = _limit_or_space(Path(path))
-    return f"{fault}; GDAL said: {text}" if fault else text
+        return text
+    if fault.startswith("the file size limit"):
+        limit = _file_size_limit()
+        if limit is not None:
+            fault = f"{fault[:-1]}; ulimit -f: {limit} bytes)" if fault.endswith(")") else f"{fault} ({limit} bytes)"
+    return f"{fault} (GDAL: {unique[0][:200]})" if unique else fault
 
 
-def _limit_or_space(path: Path) -> str | None:
+def _file_size_limit() -> int | None:
     try:
         import resource
 
         soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
-        if soft != resource.RLIM_INFINITY and path.exists() and path.stat().st_size >= soft - (1 << 20):
-            return f"the file size limit is reached (ulimit -f: {soft} bytes)"
+        return None if soft == resource.RLIM_INFINITY else int(soft)
     except (ImportError, OSError, ValueError):
+        return None
+
+
+def _limit_or_space(path: Path) -> str | None:
+    soft = _file_size_limit()
+    try:
+        if soft is not None and path.exists() and path.stat().st_size >= soft - (1 << 20):
+            return "the file size limit is reached"
+    except OSError:
         pass
     try:
         st = os.statvfs(path.parent)
@@ -182,7 +195,7 @@ class RasterReader:
         self.path = Path(path)
         self.what = what
         self._lock = threading.RLock()
-        self._ds = None
+        self._ds: Any = None
         if not self.path.is_file():
             raise InputError(f"{what} {self.path} does not exist")
         with _quiet_no_pam() as gdal:
@@ -373,8 +386,10 @@ class SampleWindow:
         self.c0, self.r0 = col0, row0
         data, ok = reader.read(col0, row0, w, h, level)
         self.hw, self.hh = data.shape[2], data.shape[1]
+        self.all_ok = bool(ok.all())
+        if not self.all_ok and data.dtype.kind == "f":  # a NaN with weight 0 would still make the value NaN
+            data = np.where(ok[None], data, 0)
         self.flat_data, self.flat_ok = data.reshape(data.shape[0], -1), ok.ravel()
-        self.all_ok = bool(self.flat_ok.all())
 
     @classmethod
     def covering(cls, reader: RasterReader, cols: np.ndarray, rows: np.ndarray, method: str = "bilinear",
@@ -587,7 +602,7 @@ class GeoTiffWriter:
         elif total > 1:
             opts += ["PHOTOMETRIC=MINISBLACK", "INTERLEAVE=PIXEL"]
         gtype = gdal_array.NumericTypeCodeToGDALTypeCode(self.dtype.type)
-        self._ds = None
+        self._ds: Any = None
         with _collecting({"GDAL_TIFF_INTERNAL_MASK": "YES"}) as (gdal, failures):
             drv = gdal.GetDriverByName("GTiff")
             if self.path.exists():
@@ -622,9 +637,7 @@ class GeoTiffWriter:
         if data.ndim == 2:
             data = data[None]
         h, w = data.shape[1:]
-        a = None
-        if self.alpha or self.mask:
-            a = np.full((h, w), 255, np.uint8) if alpha is None else np.asarray(alpha)
+        a = np.full((h, w), 255, np.uint8) if alpha is None else np.asarray(alpha)
         with _collecting() as (_gdal_mod, failures):
             if self.alpha:
                 block = np.empty((self.n_bands + 1, h, w), self.dtype)

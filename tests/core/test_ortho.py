@@ -209,3 +209,98 @@ def test_cli(block, tmp_path, capsys):
     assert cli_main(["ortho", str(block.project_path), "--solution", str(block.out_dir / "run"), "--out", str(out),
                      "--dem", str(tmp_path / "none.tif")]) == 2
     assert "DEM" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------- the lattice projection against the exact one
+
+
+def _chain_at(block, tmp_path, resolution_um: float | None = None):
+    """Photo 1003's chain, frame and DEM; with ``resolution_um`` as if its film had been scanned at that
+    resolution (the fiducial table scaled from the 300 µm it was measured at: no scan is drawn)."""
+    from aerotri_core.imaging.surface import DemSurface
+    from aerotri_core.project import read_project
+    from aerotri_core.results.run_folder import read_run_folder
+
+    project_path = block.project_path
+    if resolution_um is not None:
+        d = tmp_path / "fine"
+        shutil.copytree(block.out_dir, d, ignore=shutil.ignore_patterns("scans", "truth_ortho.tif"))
+        f = 300.0 / resolution_um
+        lines = (d / "fiducials.csv").read_text().splitlines()
+        out = [lines[0]] + [",".join(c[:2] + [f"{float(c[2]) * f:.6f}", f"{float(c[3]) * f:.6f}"])
+                            for c in (ln.split(",") for ln in lines[1:])]
+        (d / "fiducials.csv").write_text("\n".join(out) + "\n")
+        project_path = d / "project.toml"
+    project = read_project(project_path)
+    solved = read_run_folder(block.out_dir / "run", project)
+    chain = solved.geometries(project, ["1003"])["1003"]
+    return chain, solved.frame, DemSurface(block.dem_path, project.crs)
+
+
+def _lattice_against_exact(chain, frame, dem, gsd: float, blocks: int, tolerance: float | None = None):
+    from aerotri_core.ortho.backward import PhotoProjector
+    from aerotri_core.ortho.lattice import TOLERANCE_PX, LatticeProjector
+
+    class _Scan:  # the projector's validity needs only the scan's size
+        width = height = 10**6
+        n_bands = 1
+
+    pr = PhotoProjector(chain, _Scan(), 0.0, 0.0)
+    lat = LatticeProjector(chain, frame, pr.lo_mm, pr.hi_mm, pr.pixel_mm(), 220.0,
+                           TOLERANCE_PX if tolerance is None else tolerance)
+    c = chain.oriented.centre_enh
+    worst, reported, steps = 0.0, 0.0, set()
+    rng = np.random.default_rng(26)
+    for _ in range(blocks):  # blocks of 512² anywhere under the photo's format
+        de, dn = rng.uniform(-0.8, 0.8, 2) * 1100.0
+        e = c[0] + de + (np.arange(512) + 0.5) * gsd
+        n = c[1] + dn - (np.arange(512) + 0.5) * gsd
+        proj = lat.project(e, n, dem.heights_grid(e, n), dem.heights)
+        col, row, front = lat.exact(e, n, dem.heights)
+        assert np.array_equal(front, proj.front)
+        seen = pr._valid_xy(col.ravel(), row.ravel(), front.ravel().copy()).reshape(front.shape)  # on the format
+        assert seen.sum() > 1000
+        worst = max(worst, float(np.hypot(proj.col - col, proj.row - row)[seen].max()))
+        reported = max(reported, proj.error_px)
+        steps.add(proj.step_px)
+    return worst, reported, steps
+
+
+def test_the_lattice_projection_is_the_exact_one_within_its_tolerance(block, tmp_path):
+    """Must show (issue 26): the fast path within 0.02 scan px of the exact per-pixel projection, over
+    every pixel of the blocks — at the rendered 300 µm (GSD 3 m) and as if scanned at 15 µm
+    (GSD 0.15 m, a 15 000² px scan: the same chain with 20 × the pixels); the error measured at the
+    lattice cells' centres (what ortho.json states) is the largest one within a small factor."""
+    for resolution, gsd, n_blocks in ((None, 3.0, 4), (15.0, 0.15, 6)):
+        chain, frame, dem = _chain_at(block, tmp_path, resolution)
+        worst, reported, steps = _lattice_against_exact(chain, frame, dem, gsd, n_blocks)
+        dem.close()
+        assert worst <= 0.02, (resolution, worst)
+        assert 0 < reported <= worst + 1e-9 and worst <= 4 * reported + 1e-4, (resolution, reported, worst)
+        assert steps == {64}, steps
+
+
+def test_the_lattice_refines_until_it_meets_its_tolerance(block, tmp_path):
+    """With a tolerance no interpolation meets, each block is refined down to the exact chain."""
+    chain, frame, dem = _chain_at(block, tmp_path, 15.0)
+    worst, reported, steps = _lattice_against_exact(chain, frame, dem, 0.15, 2, tolerance=1e-9)
+    dem.close()
+    assert steps == {0} and worst == 0.0 and reported == 0.0
+
+
+def test_the_mosaic_of_the_photo_rasters_is_the_mosaic_computed_once(block, ortho_dem, tmp_path):
+    """The mosaic composed from the photo rasters (no second resampling) and the mosaic computed
+    without them pick the same photo for every pixel and the same values."""
+    direct = orthorectify(OrthoRequest(block.project_path, block.out_dir / "run", tmp_path / "m", dem=block.dem_path,
+                                       mosaic=True, per_photo=False, balance=True, fiducial_mask_mm=4.6))
+    with open_raster(direct.mosaic) as a, open_raster(ortho_dem.mosaic) as b:
+        assert a.grid() == b.grid()
+        da, va = a.read(0, 0, a.width, a.height)
+        db, vb = b.read(0, 0, b.width, b.height)
+    assert np.array_equal(va, vb)
+    d = np.abs(da[0].astype(int) - db[0].astype(int))[va]
+    # the gains applied before or after the rounding (1 DN); a few pixels on the masks' edges, where the
+    # lattices of the two grids (0.001 px apart) decide differently whether a photo sees them
+    assert (d == 0).mean() > 0.95 and (d > 1).mean() < 1e-3, ((d == 0).mean(), (d > 1).mean())
+    report = json.loads(ortho_dem.report.read_text())["interpolation"]
+    assert report["tolerance_px"] == 0.02 and 0 < report["max_error_px"] <= 0.02 and report["checked_points"] > 500

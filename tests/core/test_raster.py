@@ -112,3 +112,111 @@ def test_a_small_scan_gets_no_overviews(tmp_path):
     gdal.GetDriverByName("GTiff").Create(str(path), 500, 400, 1, gdal.GDT_Byte).FlushCache()
     open_scan(path).close()
     assert not (tmp_path / "small.tif.ovr").exists()
+
+
+def test_bilinear_of_8_bit_data_is_the_formula(tmp_path):
+    """Integer data are interpolated as numbers (a difference of two uint8 values must not wrap)."""
+    rng = np.random.default_rng(3)
+    img = rng.integers(0, 256, (300, 400)).astype(np.uint8)
+    with GeoTiffWriter(tmp_path / "u8.tif", 400, 300, 1, np.uint8) as w:
+        w.write(0, 0, img)
+    c, r = rng.uniform(1, 399, 4000), rng.uniform(1, 299, 4000)
+    x, y = c - 0.5, r - 0.5
+    i, j = np.floor(x).astype(int), np.floor(y).astype(int)
+    tx, ty = x - i, y - j
+    a = img.astype(float)
+    want = (a[j, i] * (1 - tx) * (1 - ty) + a[j, i + 1] * tx * (1 - ty) + a[j + 1, i] * (1 - tx) * ty
+            + a[j + 1, i + 1] * tx * ty)
+    with open_raster(tmp_path / "u8.tif") as rd:
+        v, ok = sample(rd, c, r)
+    assert ok.all() and np.abs(v[0] - want).max() < 1e-9
+
+
+def test_separable_sampling_is_sampling_on_the_mesh(tmp_path):
+    """sample_separable (a DEM under a north-up grid) gives what sample gives on the mesh of its columns
+    and rows: values, the border replicated, NaN and nodata not valid, positions off the raster."""
+    from osgeo import gdal
+
+    from aerotri_core.raster import sample_separable
+
+    rng = np.random.default_rng(4)
+    dem = (200 + 30 * rng.random((60, 80))).astype(np.float32)
+    dem[20:23, 30:34] = np.nan  # no nodata declared: NaN is no height
+    dem[40, 10] = -9999.0
+    ds = gdal.GetDriverByName("GTiff").Create(str(tmp_path / "d.tif"), 80, 60, 1, gdal.GDT_Float32)
+    ds.GetRasterBand(1).WriteArray(dem)
+    ds.GetRasterBand(1).SetNoDataValue(-9999.0)
+    ds = None
+    cols = np.linspace(-2.0, 82.0, 97)
+    rows = np.linspace(-1.0, 61.0, 53)
+    with open_raster(tmp_path / "d.tif") as rd:
+        v, ok = sample_separable(rd, cols, rows)
+        gc, gr = np.meshgrid(cols, rows)
+        w, ok2 = sample(rd, gc.ravel(), gr.ravel())
+    assert np.array_equal(ok, ok2.reshape(ok.shape)) and not ok.all() and ok.sum() > 3000
+    assert np.abs(v[ok] - w[0].reshape(ok.shape)[ok]).max() < 1e-9
+
+
+def test_band_scale_offset_and_unit_are_read(tmp_path):
+    from osgeo import gdal
+
+    ds = gdal.GetDriverByName("GTiff").Create(str(tmp_path / "s.tif"), 10, 10, 1, gdal.GDT_Int16)
+    b = ds.GetRasterBand(1)
+    b.WriteArray(np.full((10, 10), 2200, np.int16))
+    b.SetScale(0.1)
+    b.SetOffset(5.0)
+    b.SetUnitType("ft")
+    ds = None
+    with open_raster(tmp_path / "s.tif") as rd:
+        assert (rd.scales, rd.offsets, rd.units) == ([0.1], [5.0], ["ft"])
+
+
+def test_jpeg_in_tiff_rgb_is_ycbcr_with_an_internal_mask(tmp_path):
+    from osgeo import gdal
+
+    yy, xx = np.mgrid[0:512, 0:512]
+    rgb = np.stack([100 + 60 * np.sin(xx / 40.0), 120 + 50 * np.cos(yy / 55.0), 90 + 0.2 * (xx + yy) / 2]
+                   ).astype(np.uint8)  # smooth: what JPEG keeps
+    alpha = np.full((512, 512), 255, np.uint8)
+    alpha[:, :100] = 0
+    with GeoTiffWriter(tmp_path / "j.tif", 512, 512, 3, np.uint8, alpha=True, compress="jpeg", jpeg_quality=85,
+                       num_threads=2) as w:
+        w.write(0, 0, rgb, alpha=alpha)
+    ds = gdal.Open(str(tmp_path / "j.tif"))
+    meta = ds.GetMetadata("IMAGE_STRUCTURE")
+    assert meta["COMPRESSION"] == "YCbCr JPEG" and meta.get("SOURCE_COLOR_SPACE") == "YCbCr"
+    assert ds.RasterCount == 3 and ds.GetRasterBand(1).GetMaskFlags() == gdal.GMF_PER_DATASET
+    assert ds.GetRasterBand(1).GetOverviewCount() == 2
+    ds = None
+    with open_raster(tmp_path / "j.tif") as rd:
+        data, ok = rd.read(0, 0, 512, 512)
+    assert np.array_equal(ok, alpha > 0)
+    assert np.abs(data.astype(float) - rgb)[:, ok].mean() < 3  # lossy, close
+    with pytest.raises(InputError, match="JPEG compression needs 8-bit data"):
+        GeoTiffWriter(tmp_path / "j16.tif", 10, 10, 1, np.uint16, compress="jpeg")
+
+
+def test_a_write_beyond_the_file_size_limit_is_named_and_the_file_removed(tmp_path):
+    """``ulimit -f``: the write fails (EFBIG: Python ignores SIGXFSZ), GDAL says so through the
+    collected errors, the writer names the fault and deletes what it wrote."""
+    import subprocess
+    import sys
+
+    code = f"""
+import resource, numpy as np
+from aerotri_core.raster import GeoTiffWriter
+from aerotri_core.errors import AerotriError
+resource.setrlimit(resource.RLIMIT_FSIZE, (200 * 1024, resource.RLIM_INFINITY))
+rng = np.random.default_rng(0)
+try:
+    with GeoTiffWriter({str(tmp_path / 'big.tif')!r}, 1024, 1024, 1, np.uint8, alpha=True, num_threads=2) as w:
+        for r in range(0, 1024, 512):
+            for c in range(0, 1024, 512):
+                w.write(c, r, rng.integers(0, 255, (512, 512)).astype(np.uint8))
+except AerotriError as e:
+    print(e)
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert "big.tif" in r.stdout and "the file size limit is reached" in r.stdout, r.stdout
+    assert not (tmp_path / "big.tif").exists() and not r.stderr.strip(), r.stderr
