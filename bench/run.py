@@ -192,6 +192,22 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
     return entry
 
 
+def run_ortho(args, work: Path, env: dict) -> dict:
+    """bench.ortho_speed in a child process: aerotri's orthophoto of one 15 µm scan against gdalwarp."""
+    log("bench: orthophoto of a 15 µm scan against gdalwarp (bench.ortho_speed; many minutes)")
+    out = work / "ortho_speed.json"
+    cmd = [sys.executable, "-m", "bench.ortho_speed", "--out", str(out), "--work", str(work / "ortho"),
+           "--repeat", str(max(2, min(args.repeat, 3)))]
+    if args.ortho_source:
+        cmd += ["--source", args.ortho_source]
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    if r.returncode or not out.exists():
+        tail = (r.stderr or r.stdout).strip().splitlines()[-6:]
+        log("bench: ortho_speed failed:\n  " + "\n  ".join(tail))
+        return {"name": "ortho15", "kind": "ortho", "error": "\n".join(tail)}
+    return {"name": "ortho15", "kind": "ortho", **json.loads(out.read_text())}
+
+
 def run_read(run: Runner, rows: int, data: Path) -> dict:
     log(f"bench: reading an image-point file of {rows} rows")
     spec = {"csv": str(data / "read_rows.csv"), "rows": rows}
@@ -384,6 +400,14 @@ def report(results: dict) -> str:
         out.append("  Δcost = (scipy's final cost − the pipeline bundle's) / the pipeline bundle's; "
                    "scipy/aerotri = scipy's seconds over aerotri's whole command line with the report")
         out.append("")
+    orthos = [e for e in results["workloads"] if e["kind"] == "ortho" and "error" not in e]
+    for e in orthos:
+        from .ortho_speed import summary
+
+        out.append("Orthophoto of one 15 µm scan against gdalwarp (bench.ortho_speed; wall s, CPU s of the "
+                   "process and its threads, peak RSS)")
+        out.append(summary(e))
+        out.append("")
     reads = [e for e in results["workloads"] if e["kind"] == "read" and "error" not in e]
     for e in reads:
         out.append(f"Reading image points: {e['rows']} rows, {e['file_mib']:.1f} MiB file: {e['seconds']:.2f} s, "
@@ -431,6 +455,18 @@ def goals(results: dict) -> dict:
                                 "met": e["peak_per_file"] <= 4.0,
                                 "detail": f"{e['peak_mib']:.0f} MiB for a {e['file_mib']:.0f} MiB file "
                                           f"({e['peak_per_file']:.2f}×; tracemalloc {e['traced_per_file']:.2f}×)"}
+    for e in results["workloads"]:
+        if e["kind"] == "ortho" and "error" not in e and e["best"].get("aerotri") and e["best"].get("gdalwarp_1"):
+            a, gw = e["best"]["aerotri"], e["best"]["gdalwarp_1"]
+            ratio = a["wall_s"] / gw["wall_s"]
+            err = e["interpolation"]["max_error_px"]
+            p90 = e["accuracy"]["aerotri"]["shift_p90_gsd"]
+            g["ortho_vs_gdalwarp"] = {
+                "goal": "orthophoto of one 15 000² px scan within 1.5 × gdalwarp's time (same grid, bilinear, the same "
+                        "creation options, overviews), interpolation ≤ 0.02 px, tile shifts p90 ≤ 0.5 GSD",
+                "met": bool(ratio <= 1.5 and err is not None and err <= 0.02 and p90 is not None and p90 <= 0.5),
+                "detail": f"aerotri {a['wall_s']:.1f} s, gdalwarp (1 thread) {gw['wall_s']:.1f} s: {ratio:.2f} ×; "
+                          f"interpolation {err:.4f} px; p90 {p90} GSD"}
     fit = results.get("strip_linearity")
     if fit:
         g["strip_linear"] = {"goal": "strip pipeline time linear in the number of photos", "met": fit["linear"],
@@ -496,9 +532,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
     ap.add_argument("--big", action="store_true", help="also the 100 × 100 block (10 000 photos; many minutes)")
     ap.add_argument("--no-read", action="store_true", help="leave out the reading benchmark (2 M image rows)")
+    ap.add_argument("--no-ortho", action="store_true",
+                    help="leave out the orthophoto of a 15 µm scan against gdalwarp (bench.ortho_speed)")
+    ap.add_argument("--ortho-source", metavar="DIR",
+                    help="a rendered 15 µm block for bench.ortho_speed (default: /tmp/w/b15, else rendered)")
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
                     help="workload(s) to run: strip250 … block40x40, or strip / block, or stripN / blockAxB, "
-                         "or read (repeatable, comma-separated)")
+                         "or read, or ortho (repeatable, comma-separated)")
     ap.add_argument("--skip", default="", help=f"comma-separated solvers to leave out: {', '.join(SOLVERS)}")
     ap.add_argument("--repeat", type=int, default=None, help="runs of the fast solvers and the pipeline; the best "
                                                                   "is reported (default 3, quick 1)")
@@ -518,8 +558,9 @@ def main(argv: list[str] | None = None) -> int:
     args.scipy_limit_s = args.scipy_limit_s or (20.0 if args.quick else 300.0)
     only = [n for item in args.only for n in item.split(",") if n]
     want_read = not args.no_read and (not only or "read" in only)
-    only = [n for n in only if n != "read"]
-    todo = select(args.quick, only, big=args.big) if only or not want_read or not args.only else []
+    want_ortho = not args.no_ortho and ("ortho" in only or (not only and not args.quick))
+    only = [n for n in only if n not in ("read", "ortho")]
+    todo = select(args.quick, only, big=args.big) if only or not args.only else []
     if args.openblas_coretype:  # before anything loads numpy (pycolmap does), for the description too
         os.environ["OPENBLAS_CORETYPE"] = args.openblas_coretype
     colmap = None if "pycolmap" in args.skip else ensure_requirements(not args.no_install)
@@ -549,6 +590,8 @@ def main(argv: list[str] | None = None) -> int:
             results["workloads"].append(entry)
         if want_read:
             results["workloads"].append(run_read(run, READ_ROWS["quick" if args.quick else "full"], data))
+        if want_ortho:
+            results["workloads"].append(run_ortho(args, work, env))
     finally:
         shutil.rmtree(work / "data" if not args.keep else work / "_none", ignore_errors=True)
         shutil.rmtree(work, ignore_errors=True)
