@@ -405,15 +405,11 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
         if r.mosaic:
             if r.balance:
                 gains = _gains(run, mosaic_grid, projectors, frame, surface)
-            mosaic_stats = _Stats()
             if r.per_photo:
                 ctx.compose_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids,
                                    {p: stage / f"ortho_{p}.tif" for p in photos}, wkt, gains)
             else:
-                ctx.write_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids, wkt, gains,
-                                 mosaic_stats)
-                for s in stats.values():
-                    s.merge(mosaic_stats)  # the mosaic's blocks are the only computation
+                ctx.write_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids, wkt, gains, stats)
             n_poly = _seamlines(run, stage / "seamlines.geojson", mosaic_grid, projectors, oriented, frame, surface,
                                 wkt, photos)
             if n_poly == 0:
@@ -427,8 +423,6 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
         total = _Stats()
         for s in stats.values():
             total.merge(s)
-        if not r.per_photo:
-            total = mosaic_stats
         files.append("ortho.json")
         report = {
             "gsd_m": gsd, "surface": surface.description, "crs": project.crs,
@@ -566,7 +560,8 @@ class _Context:
 
     # --- the mosaic computed directly (each pixel resampled once, from the photo chosen) ----
 
-    def write_mosaic(self, path: Path, display: Path, grid: GridSpec, grids, wkt, gains, stats: _Stats) -> None:
+    def write_mosaic(self, path: Path, display: Path, grid: GridSpec, grids, wkt, gains,
+                     stats: dict[str, _Stats]) -> None:
         photos = list(self.projectors)
         results: dict[tuple[int, int], list] = {}
 
@@ -586,7 +581,7 @@ class _Context:
                     c = self.oriented[p].centre_enh
                     d2[k] = np.where(b.valid, ((ge - c[0]) ** 2 + (gn - c[1]) ** 2).ravel(), np.inf)
                     pix.append(b)
-                    projs.append(b.projection)
+                    projs.append((p, b.projection))
                 open_ = np.isfinite(d2).any(axis=0)
                 while open_.any():  # the nearest nadir first; a photo whose scan has no value here: the next
                     k_best = np.argmin(d2, axis=0)
@@ -606,8 +601,8 @@ class _Context:
                     np.where(valid, 255, 0).astype(np.uint8).reshape(bh, bw))
 
         def after(job):
-            for proj in results.pop((job[0], job[1]), []):
-                stats.add(proj)
+            for p, proj in results.pop((job[0], job[1]), []):
+                stats[p].add(proj)
 
         self._write_blocks(path, display, grid, wkt, block, after)
 
