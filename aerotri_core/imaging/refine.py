@@ -154,15 +154,27 @@ def radial_distortion_mm(camera: Camera, r_mm: np.ndarray) -> np.ndarray:
     return np.zeros_like(r_mm)
 
 
-def _table_spline(camera: Camera):
-    """The calibration table interpolated smoothly: a natural cubic spline through (0, 0)."""
-    from scipy.interpolate import CubicSpline  # only for calibration tables (~80 ms to import)
+_SPLINES: dict[bytes, object] = {}  # calibration table (its bytes) → its spline: built once, not per call
+_SPLINES_MAX = 64
 
+
+def _table_spline(camera: Camera):
+    """The calibration table interpolated smoothly: a natural cubic spline through (0, 0); built
+    once per table (a call of the image chain on a few points costs no spline construction)."""
     r, dr = camera.radial_radius_mm, camera.radial_dr_um
     assert r is not None and dr is not None  # only called for a camera with its table (read_project: both)
-    if r[0] > 0:
-        r, dr = np.r_[0.0, r], np.r_[0.0, dr]
-    return CubicSpline(r, dr, bc_type="natural", extrapolate=True)
+    key = np.asarray(r, float).tobytes() + b"|" + np.asarray(dr, float).tobytes()
+    spline = _SPLINES.get(key)
+    if spline is None:
+        from scipy.interpolate import CubicSpline  # only for calibration tables (~80 ms to import)
+
+        if r[0] > 0:
+            r, dr = np.r_[0.0, r], np.r_[0.0, dr]
+        spline = CubicSpline(r, dr, bc_type="natural", extrapolate=True)
+        if len(_SPLINES) >= _SPLINES_MAX:
+            _SPLINES.clear()
+        _SPLINES[key] = spline
+    return spline
 
 
 def decentering_mm(camera: Camera, xy: np.ndarray) -> np.ndarray:

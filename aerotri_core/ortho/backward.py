@@ -94,7 +94,8 @@ class PhotoProjector:
         with np.errstate(invalid="ignore"):
             ok &= (fx >= self.lo_mm[0]) & (fx <= self.hi_mm[0]) & (fy >= self.lo_mm[1]) & (fy <= self.hi_mm[1])
             if self.fiducial_mask_mm > 0 and ok.any():
-                lo_x, hi_x, lo_y, hi_y = fx[ok].min(), fx[ok].max(), fy[ok].min(), fy[ok].max()
+                lo_x, hi_x = np.min(fx, where=ok, initial=np.inf), np.max(fx, where=ok, initial=-np.inf)
+                lo_y, hi_y = np.min(fy, where=ok, initial=np.inf), np.max(fy, where=ok, initial=-np.inf)
                 r = self.fiducial_mask_mm
                 for mx, my in self.marks_mm:  # only the marks whose mask reaches these positions
                     if mx + r >= lo_x and mx - r <= hi_x and my + r >= lo_y and my - r <= hi_y:
@@ -126,8 +127,11 @@ class PhotoProjector:
             ok = self._valid_xy(col[sl], row[sl], valid[sl])
             valid[sl] = ok
             if ok.any():
-                c, r = col[sl][ok], row[sl][ok]
-                box = [min(box[0], c.min()), max(box[1], c.max()), min(box[2], r.min()), max(box[3], r.max())]
+                c, r = col[sl], row[sl]
+                box = [min(box[0], np.min(c, where=ok, initial=np.inf)),
+                       max(box[1], np.max(c, where=ok, initial=-np.inf)),
+                       min(box[2], np.min(r, where=ok, initial=np.inf)),
+                       max(box[3], np.max(r, where=ok, initial=-np.inf))]
         return BlockPixels(col, row, valid, proj, tuple(box) if np.isfinite(box).all() else None)
 
     def values(self, px: np.ndarray, ok: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray]:
@@ -160,8 +164,8 @@ class PhotoProjector:
             valid = np.zeros(n, bool)
             vals[:, idx], valid[idx] = sample(self.scan, px[:, 0], px[:, 1], method, self.level)
             return vals, valid
-        window = SampleWindow(self.scan, c0, r0, c1 - c0, r1 - r0, self.level)
-        vals = np.empty((self.scan.n_bands, n))
+        window = SampleWindow(self.scan, c0, r0, c1 - c0, r1 - r0, self.level, single=True)
+        vals = np.empty((self.scan.n_bands, n), np.float32 if window.single else np.float64)
         valid = np.empty(n, bool)
         safe_c, safe_r = b.box[0], b.box[2]  # a position inside the window for the pixels left out
         for s in range(0, n, CHUNK_PX):

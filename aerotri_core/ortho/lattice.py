@@ -46,7 +46,7 @@ MIN_STEP_PX = 4  # below: the block is projected exactly, pixel by pixel
 LOOKUP_START_MM = 8.0  # the first step of the image-plane table (halved until it meets its tolerance)
 LOOKUP_MARGIN_MM = 3.0  # the table reaches this far beyond the format
 HEIGHT_SPAN_M = 1000.0  # b = (X(E, N, h + span) − X(E, N, h)) / span: exact where X is affine in h
-CHUNK_PX = 32768  # pixels computed at a time: the temporaries stay in the cache
+CHUNK_PX = 32768  # pixels computed at a time: the temporaries stay in the cache (and below glibc's trim threshold)
 
 
 class ImageTable:
@@ -171,11 +171,10 @@ class LatticeProjector:
         """M over this block as an affine map of the ideal coordinates, (2×3, its largest error in
         px), fitted to the exact M at the lattice's knots on the block's lowest and highest terrain
         (the extremes of the ideal positions the block reaches); None where nothing is in front."""
-        h = heights[np.isfinite(heights)]
-        if not h.size:
+        if np.isnan(heights).all():
             return None
         xy = []
-        for hh in (float(h.min()), float(h.max())):
+        for hh in (float(np.nanmin(heights)), float(np.nanmax(heights))):
             uz = p[2] + hh * q[2]
             ok = uz < 0
             x, y = -self.f * (p[0] + hh * q[0]) / uz, -self.f * (p[1] + hh * q[1]) / uz
@@ -206,27 +205,35 @@ class LatticeProjector:
 
         Where M is affine within ``AFFINE_TOLERANCE_PX`` over the block (a lens of ordinary
         distortion over a few mm of the image), it folds into the collinearity: col = (a0 u_z −
-        f (a1 u_x + a2 u_y)) / u_z, a ratio of two fields p + H q — no table. Else the table."""
+        f (a1 u_x + a2 u_y)) / u_z, a ratio of two fields p + H q — no table; computed in single
+        precision about the block's centre (col = col_ref + (N_c − col_ref D) / D with H − h_ref:
+        each term a few hundred px·m, so float32 keeps it to 1e-4 px). Else the table, in double."""
         bh, bw = heights.shape
         kc, kr, p, q = self._lattice(e_m, n_m, step)
+        none = np.isnan(heights)
         fit = self._local_affine(p, q, heights)
         affine = fit is not None and fit[1] <= AFFINE_TOLERANCE_PX
+        sub = heights[::8, ::8]  # a reference height of the block: any will do, a cheap one
+        h_ref = float(np.mean(sub[np.isfinite(sub)])) if np.isfinite(sub).any() else self.height_m
+        if none.any():  # no height, no ground: computed at a height of the terrain, then not in front
+            heights = np.where(none, h_ref, heights)
+        across = Interval.between(np.arange(bw, dtype=float), kc)
         if affine:
             m = fit[0]  # type: ignore[index]
-            fields = []
-            for g in (p, q):  # numerators of col and row, and the denominator u_z, at the knots
-                fields += [m[0, 0] * g[2] - self.f * (m[0, 1] * g[0] + m[0, 2] * g[1]),
-                           m[1, 0] * g[2] - self.f * (m[1, 1] * g[0] + m[1, 2] * g[1]), g[2]]
+            num = [[m[k, 0] * g[2] - self.f * (m[k, 1] * g[0] + m[k, 2] * g[1]) for k in (0, 1)] for g in (p, q)]
+            den = [p[2], q[2]]
+            ic, ir = (len(kr) - 1) // 2, (len(kc) - 1) // 2
+            d0 = den[0][ic, ir] + h_ref * den[1][ic, ir]
+            ref = [(num[0][k][ic, ir] + h_ref * num[1][k][ic, ir]) / d0 for k in (0, 1)]  # col, row at the centre
+            fields = [num[0][k] + h_ref * num[1][k] - ref[k] * (den[0] + h_ref * den[1]) for k in (0, 1)]
+            fields += [den[0] + h_ref * den[1]]
+            fields += [num[1][k] - ref[k] * den[1] for k in (0, 1)] + [den[1]]  # the H − h_ref terms
+            fields = [across.along(f, 1).astype(np.float32) for f in fields]
         else:
-            fields = [*p, *q]
-        across = Interval.between(np.arange(bw, dtype=float), kc)
-        fields = [across.along(f, 1) for f in fields]  # (kr × bw) each: interpolated along the rows first
+            fields = [across.along(f, 1) for f in (*p, *q)]  # (kr × bw) each: interpolated along the rows first
         col = np.empty((bh, bw))
         row = np.empty((bh, bw))
         front = np.empty((bh, bw), bool)
-        none = np.isnan(heights)
-        if none.any():  # no height, no ground: computed at a height of the terrain, then not in front
-            heights = np.where(none, self.height_m, heights)
         rows_per = max(1, CHUNK_PX // max(bw, 1))
         for i in range(len(kr) - 1):  # between two lattice rows: fields linear down the rows
             first, last = int(kr[i]), (int(kr[i + 1]) if i + 2 < len(kr) else bh - 1)
@@ -237,16 +244,22 @@ class LatticeProjector:
                 if r1 <= r0:
                     continue
                 t = ((np.arange(r0, r1, dtype=float) - kr[i]) / (kr[i + 1] - kr[i]))[:, None]
-                h = heights[r0:r1]
+                if affine:
+                    t = t.astype(np.float32)
+                    h = np.subtract(heights[r0:r1], h_ref, dtype=np.float32)
+                else:
+                    h = heights[r0:r1]
                 v = [f[i] + t * (f[i + 1] - f[i]) for f in fields]
                 with np.errstate(invalid="ignore", divide="ignore"):
-                    uz = v[2] + h * v[5]  # u = p + H q
-                    fr = uz < 0  # in front of the camera (NaN heights: False)
                     if affine:
-                        w = np.where(fr, 1.0 / uz, 0.0)
-                        col[r0:r1] = (v[0] + h * v[3]) * w
-                        row[r0:r1] = (v[1] + h * v[4]) * w
+                        uz = v[2] + h * v[5]  # the denominator, u_z (m)
+                        fr = uz < 0  # in front of the camera
+                        w = np.float32(1.0) / uz  # (not in front: any value, masked by ``front``)
+                        col[r0:r1] = ref[0] + (v[0] + h * v[3]) * w
+                        row[r0:r1] = ref[1] + (v[1] + h * v[4]) * w
                     else:
+                        uz = v[2] + h * v[5]  # u = p + H q
+                        fr = uz < 0
                         s = np.where(fr, -self.f / uz, 0.0)  # collinearity: (x, y) = −f (u_x, u_y) / u_z
                         col[r0:r1], row[r0:r1] = self.table((v[0] + h * v[3]) * s, (v[1] + h * v[4]) * s)
                 front[r0:r1] = fr

@@ -206,10 +206,20 @@ class _Run:
 
 
 def _cast(values: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    """Resampled values in the scans' type: integers rounded and clipped (in place: ``values`` is
+    the block's own scratch)."""
     if np.issubdtype(dtype, np.integer):
         info = np.iinfo(dtype)
-        return np.clip(np.rint(values), info.min, info.max).astype(dtype)
+        np.rint(values, out=values)
+        np.clip(values, info.min, info.max, out=values)
     return values.astype(dtype)
+
+
+def _alpha(valid: np.ndarray, shape) -> np.ndarray:
+    """255 where valid, 0 elsewhere, uint8 (no wider temporary)."""
+    a = valid.reshape(shape).astype(np.uint8)
+    a *= 255
+    return a
 
 
 def check_request(r: OrthoRequest) -> None:
@@ -509,7 +519,7 @@ class _Context:
         b = pr.block(e, n, heights, self.surface.heights)
         vals, good = pr.block_values(b, self.run.r.resampling)
         data = _cast(vals, pr.scan.dtype).reshape(-1, bh, bw)
-        return data, np.where(good, 255, 0).astype(np.uint8).reshape(bh, bw), int(good.sum()), b.projection
+        return data, _alpha(good, (bh, bw)), int(good.sum()), b.projection
 
     def write_photo(self, path: Path, display: Path, grid: GridSpec, p: str, wkt: str, stats: _Stats) -> float:
         pr = self.projectors[p]
@@ -550,8 +560,7 @@ class _Context:
                     if take.any():
                         best[take] = d2[take]
                         out[:, take] = data[:, take] * gains[p] if gains[p] != 1.0 else data[:, take]
-                valid = np.isfinite(best)
-                return _cast(out, self.dtype), np.where(valid, 255, 0).astype(np.uint8)
+                return _cast(out, self.dtype), _alpha(np.isfinite(best), (bh, bw))
 
             self._write_blocks(path, display, grid, wkt, block)
         finally:
@@ -597,8 +606,7 @@ class _Context:
                         d2[k, sel & ~good] = np.inf
                     open_ &= np.isfinite(d2).any(axis=0)
             results[(col0, row0)] = projs
-            return (_cast(out, self.dtype).reshape(self.n_bands, bh, bw),
-                    np.where(valid, 255, 0).astype(np.uint8).reshape(bh, bw))
+            return _cast(out, self.dtype).reshape(self.n_bands, bh, bw), _alpha(valid, (bh, bw))
 
         def after(job):
             for p, proj in results.pop((job[0], job[1]), []):

@@ -44,9 +44,10 @@ from ..errors import AerotriError, InputError
 
 TILE_PX = 256
 MAX_WINDOW_PX = 4096 * 4096  # a larger read is split into pieces
-CHUNK_PX = 32768  # positions resampled at a time: the temporaries (256 KiB each) stay in the cache
+CHUNK_PX = 32768  # positions resampled at a time: the temporaries (≤ 256 KiB each) stay in the cache (and
+# below glibc's trim threshold: larger ones are returned to the system and page-faulted in again, each time)
 COMPRESSIONS = ("deflate", "jpeg")
-JPEG_QUALITY = 90  # GDAL's default is 75; 90 keeps the texture of a scan (≈ 1/4 of DEFLATE's size for 8 bits)
+JPEG_QUALITY = 90  # GDAL's default is 75; 90 keeps the texture of a scan (a third of DEFLATE's size at 15 µm)
 
 
 def have_gdal() -> bool:
@@ -377,9 +378,15 @@ def _sample_into(reader, u, v, method, level, width, height, values, valid, idx)
 class SampleWindow:
     """One window of one overview level, read once and resampled at many positions (``sample``'s
     interpolation: the raster's border replicated, valid where every neighbour with a non-zero
-    weight is). ``col0``, ``row0``, ``w``, ``h`` in the level's pixels."""
+    weight is). ``col0``, ``row0``, ``w``, ``h`` in the level's pixels.
 
-    def __init__(self, reader: RasterReader, col0: int, row0: int, w: int, h: int, level: int = 0):
+    :param single: bilinear values in single precision (float32) for data that float32 holds
+        exactly (integers of up to 16 bits, float32): half the memory traffic, a value within
+        1e-7 relative of the double-precision one (an orthophoto's; ``sample`` stays double).
+    """
+
+    def __init__(self, reader: RasterReader, col0: int, row0: int, w: int, h: int, level: int = 0,
+                 single: bool = False):
         self.level = level
         self.fx, self.fy = reader.level_factor(level)
         self.width, self.height = (reader.width, reader.height) if level == 0 else reader.overview_sizes[level - 1]
@@ -389,6 +396,9 @@ class SampleWindow:
         self.all_ok = bool(ok.all())
         if not self.all_ok and data.dtype.kind == "f":  # a NaN with weight 0 would still make the value NaN
             data = np.where(ok[None], data, 0)
+        self.single = single and (data.dtype == np.float32 or (data.dtype.kind in "ui" and data.dtype.itemsize <= 2))
+        if self.single:
+            data = data.astype(np.float32, copy=False)  # once per window, not per neighbour
         self.flat_data, self.flat_ok = data.reshape(data.shape[0], -1), ok.ravel()
 
     @classmethod
@@ -429,14 +439,17 @@ class SampleWindow:
         else:
             raise InputError(f"resampling must be bilinear or cubic, got {method!r}")
         return _interpolate(self.flat_data, self.flat_ok, self.all_ok, x, y, ix, iy, self.c0, self.r0, self.hw,
-                            self.hh, self.width, self.height, offsets, method)
+                            self.hh, self.width, self.height, offsets, method, self.single)
 
 
-def _interpolate(flat_data, flat_ok, all_ok, x, y, ix, iy, c0, r0, hw, hh, width, height, offsets, method):
+def _interpolate(flat_data, flat_ok, all_ok, x, y, ix, iy, c0, r0, hw, hh, width, height, offsets, method,
+                 single=False):
     """Bilinear or cubic values (bands × n) and validity (n,) at continuous indices x, y of a window."""
     # edge pixels: the raster's own border is replicated, so positions on the raster stay valid
     tx, ty = x - ix, y - iy
     if method == "bilinear":
+        if single:
+            tx, ty = tx.astype(np.float32), ty.astype(np.float32)
         return _bilinear(flat_data, flat_ok, all_ok, tx, ty, ix, iy, c0, r0, hw, hh, width, height)
     if method == "cubic":
         wx, wy = _keys_weights(tx), _keys_weights(ty)
@@ -479,8 +492,9 @@ def _bilinear(flat_data, flat_ok, all_ok, tx, ty, ix, iy, c0, r0, hw, hh, width,
     k11 = k10 + ci1
     k00 += ci0
     k10 += ci0
-    acc = np.empty((flat_data.shape[0], tx.size))
-    as_float = flat_data.dtype.kind != "f"  # integers: the differences below must not wrap around
+    single = tx.dtype == np.float32  # SampleWindow(single=True): float32 data and weights
+    acc = np.empty((flat_data.shape[0], tx.size), np.float32 if single else np.float64)
+    as_float = flat_data.dtype.kind != "f"  # integers (double precision): the differences must not wrap around
     for b in range(flat_data.shape[0]):
         d = flat_data[b]
         v00, v01, v10, v11 = d.take(k00), d.take(k01), d.take(k10), d.take(k11)
@@ -517,13 +531,21 @@ def sample_separable(reader: RasterReader, cols: np.ndarray, rows: np.ndarray, b
     data, ok = reader.read(c0, r0, nc, nr)
     d = np.where(ok, data[band].astype(float), 0.0)
     across = d[:, c_lo] + tc * (d[:, c_hi] - d[:, c_lo])  # (nr × len(cols))
-    values = across[r_lo] + tr[:, None] * (across[r_hi] - across[r_lo])
+    step = across[1:] - across[:-1] if nr > 1 else np.zeros((0, cols.size))
     valid = in_r[:, None] & in_c[None, :]
+    bad_c = None
     if not ok.all():  # a neighbour with a non-zero weight that is not valid: no value
         bad = ~ok
         bad_c = (bad[:, c_lo] & (tc < 1)) | (bad[:, c_hi] & (tc > 0))
-        valid &= ~((bad_c[r_lo] & (tr < 1)[:, None]) | (bad_c[r_hi] & (tr > 0)[:, None]))
-    out[valid] = values[valid]
+    rows_per = max(1, CHUNK_PX // max(cols.size, 1))
+    for i0 in range(0, rows.size, rows_per):  # in chunks of rows: no temporary of the whole grid
+        sl = slice(i0, i0 + rows_per)
+        lo, hi, t = r_lo[sl], r_hi[sl], tr[sl, None]
+        v = across[lo] + t * np.where((hi > lo)[:, None], step[np.minimum(lo, max(nr - 2, 0))], 0.0) \
+            if nr > 1 else across[lo].copy()
+        if bad_c is not None:
+            valid[sl] &= ~((bad_c[lo] & (t < 1)) | (bad_c[hi] & (t > 0)))
+        out[sl] = np.where(valid[sl], v, np.nan)
     return out, valid
 
 
