@@ -139,21 +139,24 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
     cli["report_share_cpu"] = (a_c - b_c) / a_c if a_c and b_c else None
     entry["cli"] = cli
     if "scipy_truth" not in args.skip and not big:
-        log(f"  {w.name}: scipy least_squares from the truth (defaults, limit {args.scipy_limit_s:g} s)")
+        log(f"  {w.name}: scipy least_squares from the truth (defaults, limit {args.scipy_limit_s:g} s, "
+            f"best of {reps})")
         entry["scipy_truth"] = run("scipy_truth", {"npz": npz, "project": gen["project"],
-                                                   "time_limit_s": args.scipy_limit_s},
-                                   timeout=args.scipy_limit_s * 3 + 600)
+                                                   "time_limit_s": args.scipy_limit_s, "repeat": reps},
+                                   timeout=args.scipy_limit_s * 3 * reps + 600)
     if big:
         log(f"  {w.name}: more than {COMPARE_MAX_PHOTOS} photos: aerotri alone, no scipy / pycolmap")
         entry["compared"] = False
         return entry
     log(f"  {w.name}: aerotri on problems W and F")
     a = run("aerotri", {"npz": npz, "repeat": args.repeat})
-    af = run("aerotri_fixed", {"npz": npz, "repeat": args.repeat})
+    partial = "partial" in w.edits  # problem F holds XYZ control points fixed: not with XY- and Z-only control
+    af = {"available": False, "why": "partial control"} if partial else \
+        run("aerotri_fixed", {"npz": npz, "repeat": args.repeat})
     solvers = {"aerotri": a, "aerotri_fixed": af}
     target = a.get("cost")
     target_f = af.get("cost")
-    if "pycolmap" not in args.skip:
+    if "pycolmap" not in args.skip and not partial:
         if colmap is None:
             solvers["pycolmap"] = {"available": False}
         else:
@@ -214,6 +217,28 @@ def run_read(run: Runner, rows: int, data: Path) -> dict:
     made = run("write_rows", spec)
     out = run("read_rows", spec) if "error" not in made else made
     return {"name": f"read{rows}", "kind": "read", **out}
+
+
+def run_dem(work: Path) -> dict:
+    """The DEM of one 15 000² px stereo model (``bench.dem_memory``: each phase in its own process)."""
+    from . import dem_memory
+
+    log("bench: the DEM of a 15 000 × 15 000 px model (render, solve, dem)")
+    figures = dem_memory.measure(work)
+    entry: dict = {"name": "dem15000", "kind": "dem", "phases": figures}
+    if any("error" in f for f in figures.values()):
+        entry["error"] = "; ".join(str(f["error"]) for f in figures.values() if "error" in f)
+    return entry
+def run_measure(env: dict, data: Path) -> dict:
+    """The measuring on 15 000² px scans (``bench.measure_speed``, in its own processes)."""
+    out = data / "measure_speed.json"
+    log("bench: measuring at real size (bench.measure_speed; the render is kept in "
+        f"{data / 'aerotri_measure_speed'})")
+    r = subprocess.run([sys.executable, "-m", "bench.measure_speed", "--dir", str(data / "aerotri_measure_speed"),
+                        "--out", str(out)], cwd=ROOT, env=env, capture_output=True, text=True)
+    if not out.exists():
+        return {"error": (r.stderr or r.stdout).strip().splitlines()[-6:]}
+    return json.loads(out.read_text())
 
 
 # ------------------------------------------------------------------------------ printout
@@ -380,25 +405,30 @@ def report(results: dict) -> str:
         out.append("End to end: `python -m aerotri_core run PROJECT --out DIR --method bundle` in a fresh process "
                    "(seconds, best of the repeats; report share = (with − without) / with; rss = the child's peak); "
                    "scipy least_squares started from the truth, scipy's defaults (jac_sparsity + finite "
-                   "differences), stopping by itself")
+                   "differences), stopping by itself, best of the same repeats")
         rows = []
         for e in with_cli:
             c = e["cli"]
             w, wo = c.get("with_report") or {}, c.get("without_report") or {}
             st = e.get("scipy_truth") or {}
             ratio = st["seconds"] / w["seconds"] if st.get("seconds") and w.get("seconds") else None
+            ratio_cpu = st["cpu_seconds"] / w["cpu_seconds"] if st.get("cpu_seconds") and w.get("cpu_seconds") \
+                else None
             rel = _rel(st.get("cost"), e.get("pipeline_cost"))
             pct = lambda v: _f(v * 100 if v is not None else None, "{:.1f} %")  # noqa: E731
             rows.append([e["name"], e["photos"], _f(w.get("seconds")), _f(wo.get("seconds")),
                          pct(c.get("report_share")), _f(w.get("cpu_seconds")), _f(wo.get("cpu_seconds")),
                          pct(c.get("report_share_cpu")),
                          _f(w.get("rss_peak_mib"), "{:.0f}"), _f(wo.get("rss_peak_mib"), "{:.0f}"),
-                         _f(st.get("seconds")), _f(rel, "{:+.1e}"), _f(ratio, "{:.2f}×")])
+                         _f(st.get("seconds")), _f(st.get("cpu_seconds")), _f(rel, "{:+.1e}"),
+                         _f(ratio, "{:.2f}×"), _f(ratio_cpu, "{:.2f}×")])
         out.append(table(rows, ["workload", "photos", "with report s", "without s", "report", "cpu s", "cpu w/o s",
                                 "report (cpu)", "rss MiB",
-                                "rss w/o MiB", "scipy-truth s", "Δcost", "scipy/aerotri"]))
+                                "rss w/o MiB", "scipy-truth s", "scipy cpu s", "Δcost", "scipy/aerotri",
+                                "(cpu)"]))
         out.append("  Δcost = (scipy's final cost − the pipeline bundle's) / the pipeline bundle's; "
-                   "scipy/aerotri = scipy's seconds over aerotri's whole command line with the report")
+                   "scipy/aerotri = scipy's seconds over aerotri's whole command line with the report (wall; "
+                   "cpu: user + system of every thread)")
         out.append("")
     orthos = [e for e in results["workloads"] if e["kind"] == "ortho" and "error" not in e]
     for e in orthos:
@@ -414,6 +444,22 @@ def report(results: dict) -> str:
                    f"peak RSS growth {e['peak_mib']:.0f} MiB ({e['peak_per_file']:.2f}× the file, "
                    f"{e['peak_mib_per_million_rows']:.0f} MiB per 1 M rows), tracemalloc peak "
                    f"{e['traced_peak_mib']:.0f} MiB ({e['traced_per_file']:.2f}×)")
+        out.append("")
+    for e in (e for e in results["workloads"] if e["kind"] == "dem" and "error" not in e):
+        d = e["phases"]["dem"]
+        rd = e["phases"]["render"]
+        out.append(f"DEM of a 15 000 × 15 000 px model (16 µm scans, GSD {d['gsd_m']} m, {d['backend']}): "
+                   f"{d['seconds']:.0f} s, peak RSS {d['peak_rss_mib']:.0f} MiB (render {rd['peak_rss_mib']:.0f} MiB, "
+                   f"{rd['wall_s']:.0f} s); {d['matched_px']} of {d['rectified_px']} px matched, coverage "
+                   f"{d['coverage']:.1%}, against the truth NMAD {d['nmad_m']} m, median {d['median_error_m']} m, "
+                   f"{d['within_sigma']:.0%} within σ")
+    m = results.get("measure")
+    if m and "steps" in m:
+        out.append(f"Measuring at real size: {m['scan_px'][0]} × {m['scan_px'][1]} px scans ({m['resolution_um']} µm), "
+                   "one thread")
+        rows = [[k, _f(v.get("wall_s"), "{:.1f}"), _f(v.get("cpu_s"), "{:.1f}"), _f(v.get("peak_mib"), "{:.0f}"),
+                 str(v.get("marks", v.get("points", "")))] for k, v in m["steps"].items()]
+        out.append(table(rows, ["step", "wall s", "cpu s", "peak MiB", "marks / points"]))
         out.append("")
     goals = results.get("goals") or {}
     if goals:
@@ -431,11 +477,15 @@ def goals(results: dict) -> dict:
         st, w = e.get("scipy_truth") or {}, e["cli"]["with_report"]
         if e["photos"] == 900 and st.get("seconds") and w.get("seconds"):
             ratio = st["seconds"] / w["seconds"]
-            g["cli_vs_scipy_truth"] = {"goal": f"{e['name']}: the command line end to end, report included, faster "
-                                               "than scipy least_squares started from the truth (aim ≥ 3×)",
-                                       "met": bool(ratio > 1.0),
-                                       "detail": f"aerotri {w['seconds']:.2f} s, scipy {st['seconds']:.2f} s: "
-                                                 f"{ratio:.2f}×{' (≥ 3×)' if ratio >= 3 else ''}"}
+            key = "cli_vs_scipy_truth" + ("" if e["name"] == "block30x30" else f"_{e['name']}")
+            cpu = (f"; cpu {w['cpu_seconds']:.2f} s against {st['cpu_seconds']:.2f} s: "
+                   f"{st['cpu_seconds'] / w['cpu_seconds']:.2f}×") if st.get("cpu_seconds") and w.get("cpu_seconds") \
+                else ""
+            g[key] = {"goal": f"{e['name']}: the command line end to end, report included, faster than scipy "
+                              "least_squares started from the truth (aim ≥ 3×)",
+                      "met": bool(ratio > 1.0),
+                      "detail": f"aerotri {w['seconds']:.2f} s, scipy {st['seconds']:.2f} s: "
+                                f"{ratio:.2f}×{' (≥ 3×)' if ratio >= 3 else ''}{cpu}"}
     shares = [(e["name"], e["cli"].get("report_share"), e["cli"].get("report_share_cpu")) for e in blocks_cli
               if e["cli"].get("report_share") is not None]
     if shares:
@@ -467,6 +517,15 @@ def goals(results: dict) -> dict:
                 "met": bool(ratio <= 1.5 and err is not None and err <= 0.02 and p90 is not None and p90 <= 0.5),
                 "detail": f"aerotri {a['wall_s']:.1f} s, gdalwarp (1 thread) {gw['wall_s']:.1f} s: {ratio:.2f} ×; "
                           f"interpolation {err:.4f} px; p90 {p90} GSD"}
+        if e["kind"] == "dem" and "error" not in e:
+            d = e["phases"]["dem"]
+            g["dem_memory"] = {"goal": "the DEM of a 15 000 × 15 000 px model at twice the scan's ground pixel with "
+                                       "peak memory ≤ 2 GiB", "met": d["peak_rss_mib"] <= 2048,
+                               "detail": f"peak RSS {d['peak_rss_mib']:.0f} MiB, {d['seconds']:.0f} s"}
+    for name, goal in ((results.get("measure") or {}).get("goals") or {}).items():
+        per = goal.get("cpu_s_per_scan", goal.get("cpu_s_per_model", goal.get("peak_mib")))
+        g[f"measure_{name}"] = {"goal": f"measuring, {name}: {goal['goal']}", "met": goal["met"],
+                                "detail": f"{per}"}
     fit = results.get("strip_linearity")
     if fit:
         g["strip_linear"] = {"goal": "strip pipeline time linear in the number of photos", "met": fit["linear"],
@@ -538,7 +597,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="a rendered 15 µm block for bench.ortho_speed (default: /tmp/w/b15, else rendered)")
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
                     help="workload(s) to run: strip250 … block40x40, or strip / block, or stripN / blockAxB, "
-                         "or read, or ortho (repeatable, comma-separated)")
+                         "or read, or ortho, or dem, or measure (the measuring on 15 000² px scans; repeatable, "
+                         "comma-separated)")
+    ap.add_argument("--dem", action="store_true", help="also the DEM of a 15 000 × 15 000 px model (bench.dem_memory; "
+                                                       "about half an hour, 3 GB of scratch disk)")
     ap.add_argument("--skip", default="", help=f"comma-separated solvers to leave out: {', '.join(SOLVERS)}")
     ap.add_argument("--repeat", type=int, default=None, help="runs of the fast solvers and the pipeline; the best "
                                                                   "is reported (default 3, quick 1)")
@@ -557,10 +619,12 @@ def main(argv: list[str] | None = None) -> int:
     args.repeat = args.repeat or (1 if args.quick else 3)
     args.scipy_limit_s = args.scipy_limit_s or (20.0 if args.quick else 300.0)
     only = [n for item in args.only for n in item.split(",") if n]
+    want_dem = args.dem or "dem" in only
+    want_measure = "measure" in only  # the measuring at real size (bench.measure_speed): only when asked
     want_read = not args.no_read and (not only or "read" in only)
     want_ortho = not args.no_ortho and ("ortho" in only or (not only and not args.quick))
-    only = [n for n in only if n not in ("read", "ortho")]
-    todo = select(args.quick, only, big=args.big) if only or not args.only else []
+    named = [n for n in only if n not in ("dem", "measure", "read", "ortho")]
+    todo = select(args.quick, named, big=args.big) if (named or not only) else []
     if args.openblas_coretype:  # before anything loads numpy (pycolmap does), for the description too
         os.environ["OPENBLAS_CORETYPE"] = args.openblas_coretype
     colmap = None if "pycolmap" in args.skip else ensure_requirements(not args.no_install)
@@ -592,6 +656,10 @@ def main(argv: list[str] | None = None) -> int:
             results["workloads"].append(run_read(run, READ_ROWS["quick" if args.quick else "full"], data))
         if want_ortho:
             results["workloads"].append(run_ortho(args, work, env))
+        if want_dem:
+            results["workloads"].append(run_dem(work / "dem"))
+        if want_measure:
+            results["measure"] = run_measure(env, data if args.keep else Path(tempfile.gettempdir()))
     finally:
         shutil.rmtree(work / "data" if not args.keep else work / "_none", ignore_errors=True)
         shutil.rmtree(work, ignore_errors=True)

@@ -21,6 +21,7 @@ LAYERS: list[set[str]] = [
     {"cli"},
     {"formats", "simulation"},
     {"__init__"},  # the public API (run, solve, read_project, write_outputs)
+    {"dem", "georef"},  # dem: the DEM (uses measure's matching backend); georef: control from a reference
     {"pipeline", "ortho", "measure"},
     {"results"},
     {"report"},

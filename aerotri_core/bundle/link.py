@@ -5,7 +5,8 @@ exist; photos or points it did not place are started by resection and intersecti
 (``initial``). It observes the image coordinates as measured, through each photo's forward
 image model (``imaging.forward``), weighted by their sigma in the measured units; the
 refined coordinates give the start values. GNSS camera positions and IMU attitudes from the
-photos file become weighted observations.
+photos file become weighted observations, and with ``[adjustment] level_prior_deg`` the photos
+without an IMU attitude get the level prior (ω = φ = 0 with that σ: near-vertical photos).
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ def problem_from(project, refined, control, frame) -> tuple[BundleProblem, np.nd
         ctrl_sigma_m=control.sigma[ctrl_rows].reshape(-1, 3),
     )
     _add_gnss_imu(prob, project, frame)
+    _add_level_prior(prob, project)
     _add_image_model(prob, project, refined, rows)
     _add_calibration(prob, project)
     return prob, rows
@@ -119,6 +121,46 @@ def _add_gnss_imu(prob: BundleProblem, project, frame) -> None:
         prob.imu_sigma_rad = np.full((len(imu), 3), math.radians(w.imu_deg))
 
 
+def _add_level_prior(prob: BundleProblem, project) -> None:
+    """[adjustment] level_prior_deg: ω = φ = 0 observed, with that σ, for every photo without an
+    IMU attitude (issue 24: a strip whose GNSS centres lie almost on a line has its roll about
+    the flight line defined by nothing else)."""
+    sigma_deg = project.options.level_prior_deg
+    if sigma_deg is None:
+        return
+    with_imu = set(np.asarray(prob.imu_photo if prob.imu_photo is not None else [], dtype=int).tolist())
+    level = [i for i in range(len(prob.photo_ids)) if i not in with_imu]
+    if level:
+        prob.level_photo = np.array(level, dtype=int)
+        prob.level_sigma_rad = np.full((len(level), 2), math.radians(sigma_deg))
+
+
+# report.json bundle.photo_observations: each observed photo parameter's name in the report, and its scale
+_COMPONENT_KEYS = {"E": ("res_E", 1.0), "N": ("res_N", 1.0), "H": ("res_H", 1.0),
+                   "omega": ("res_omega_deg", math.degrees(1.0)), "phi": ("res_phi_deg", math.degrees(1.0)),
+                   "kappa": ("res_kappa_deg", math.degrees(1.0))}
+
+
+def photo_observation_rows(res, photo_ids: list[str]) -> dict[str, list[dict]]:
+    """report.json ``bundle.photo_observations``: per kind (``gnss``, ``imu``, ``level prior``) one
+    row per photo: ``photo``, the residuals given − computed (``res_E`` … m, ``res_omega_deg`` …)
+    and Baarda's ``w_*`` of each component (null where not given or not estimated)."""
+    out = {}
+    for kind, obs in res.observations.items():
+        rows = []
+        res_cols = [(_COMPONENT_KEYS[c][0], _COMPONENT_KEYS[c][1], c) for c in obs.components]
+        for g, photo in enumerate(np.asarray(obs.photo).tolist()):
+            row: dict = {"photo": photo_ids[photo]}
+            for c, (key, scale, name) in enumerate(res_cols):
+                given = bool(obs.active[g, c])
+                row[key] = float(obs.residual[g, c] * scale) if given else None
+            for c, name in enumerate(obs.components):
+                row[f"w_{name}"] = float(obs.w[g, c]) if obs.active[g, c] else None
+            rows.append(row)
+        out[kind] = rows
+    return out
+
+
 def start_from(prob: BundleProblem, ground, project) -> BundleStart:
     """Start values: the strip/block solution where it exists, resection/intersection elsewhere."""
     n_p, n_n = len(prob.photo_ids), len(prob.point_ids)
@@ -161,7 +203,7 @@ def free_network(prob: BundleProblem, project) -> BundleProblem:
     return dataclasses.replace(
         prob, ctrl_point=np.zeros(0, int), ctrl_xyz_m=np.zeros((0, 3)), ctrl_sigma_m=np.zeros((0, 3)),
         gnss_photo=None, gnss_xyz_m=None, gnss_sigma_m=None, imu_photo=None, imu_angles_rad=None,
-        imu_sigma_rad=None, datum="inner", scale_distance=scale)
+        imu_sigma_rad=None, level_photo=None, level_sigma_rad=None, datum="inner", scale_distance=scale)
 
 
 def datum_statement(res) -> str:
@@ -215,28 +257,44 @@ def summarise_correlations(warnings: list[str], geometry: str = "near-vertical")
                    "listed in report.json under bundle.correlations"]
 
 
-def run_bundle(project, refined, control, ground, frame, prog):
-    """Solve the bundle; return (Ground, statistics, image residual rows)."""
+def solve_bundle(project, refined, control, ground, frame, prog, statistics: bool = True):
+    """The bundle of the project started from ``ground`` (the strip method's, or None):
+    (problem, its rows in the image-point table, BundleResult).
+
+    ``statistics`` False: the solution only — plain least squares, no covariance, no tests, no
+    robust re-weighting (a first solve whose positions only complete the partial control)."""
     prob, rows = problem_from(project, refined, control, frame)
     start = start_from(prob, ground, project)
     if project.options.datum == "inner":
         prob = free_network(prob, project)
     opts = BundleOptions(max_iterations=project.options.max_iterations,
-                         reject_blunders=project.options.reject_blunders, alpha_block=project.options.alpha)
-    solve = adjust_robust if project.options.robust else adjust
+                         reject_blunders=project.options.reject_blunders and statistics,
+                         alpha_block=project.options.alpha, covariance=statistics)
+    solve = adjust_robust if project.options.robust and statistics else adjust
     res = solve(prob, start, opts, progress=prog.report, cancel=prog.cancel_cb)
-    solved = res.point_solved
-    if not solved.any():
+    if not res.point_solved.any():
         raise SolutionError("bundle: no point could be solved")
+    return prob, rows, res
+
+
+def bundle_ground(project, prob: BundleProblem, res) -> Ground:
+    """The solved block as a ``Ground`` (photos, their strips, the solved points)."""
+    solved = res.point_solved
     point_ids = np.array(prob.point_ids, dtype=str)[solved]
     n_photos = np.bincount(prob.obs_point, minlength=len(prob.point_ids))[solved]
     strip_of = {p: s.name for s in project.strips for p in s.photos}
-    out = Ground(
+    return Ground(
         photo_ids=list(prob.photo_ids), photo_strip=[strip_of[p] for p in prob.photo_ids],
         centres=res.photo_xyz_m, rotations=rotation.matrix(*res.photo_angles_rad.T),
         point_ids=point_ids, points=res.points_m[solved], n_photos=n_photos,
         sigma_points=res.sigma_points[solved], sigma_photos=res.sigma_photo,
     )
+
+
+def run_bundle(project, refined, control, ground, frame, prog):
+    """Solve the bundle; return (Ground, statistics, image residual rows)."""
+    prob, rows, res = solve_bundle(project, refined, control, ground, frame, prog)
+    out = bundle_ground(project, prob, res)
     ip = project.image_points
     residual_rows = []
     units = prob.image_model.units if prob.image_model is not None else ["mm"] * len(prob.photo_ids)
@@ -260,38 +318,40 @@ def run_bundle(project, refined, control, ground, frame, prog):
             "meas_unit": unit_col[k],
         })
     ctrl_ids = [prob.point_ids[i] for i in prob.ctrl_point]
+    bundle = {
+        "cost": res.cost, "iterations": res.iterations, "total_iterations": res.total_iterations,
+        "observations": res.n_observations, "unknowns": res.n_unknowns,
+        "critical_w": res.critical_w,
+        "snooping": res.snooping,
+        "iteration_seconds": res.timings_s, "covariance_seconds": res.covariance_s,
+        "variance_components": res.variance_components,
+        "rejections": res.rejections,
+        "correlations": [w for w in res.warnings if _is_correlation(w)],
+        "cameras": camera_report(project, prob, res, camera_names(project, prob)),
+
+        "blunders": [
+            {"kind": "image", "photo": row["photo"], "point": row["point"],
+             "w": max(abs(row["w_x"]), abs(row["w_y"]))}
+            for row in residual_rows if row["blunder"] in ("yes", "rejected")
+        ] + [
+            {"kind": "control", "point": ctrl_ids[i], "w": float(np.nanmax(np.abs(res.ctrl_w[i])))}
+            for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), 3).any(axis=1))
+        ],
+        "photo_observations": photo_observation_rows(res, prob.photo_ids),
+        "control_residuals": [
+            {"point": ctrl_ids[i], "res_E": float(res.ctrl_residual_m[i, 0]),
+             "res_N": float(res.ctrl_residual_m[i, 1]), "res_H": float(res.ctrl_residual_m[i, 2]),
+             "w_E": float(res.ctrl_w[i, 0]), "w_N": float(res.ctrl_w[i, 1]), "w_H": float(res.ctrl_w[i, 2])}
+            for i in range(len(ctrl_ids))
+        ],
+    }
+    if res.datum == "inner":  # report.json "datum" (with control, the datum is the control's: no entry)
+        bundle["datum"] = {"type": "inner", **res.datum_info, "statement": datum_statement(res)}
     stats = Adjustment(
         sigma0=res.sigma0, redundancy=res.redundancy, iterations=res.iterations,
         sigma0_source="bundle adjustment (a posteriori, unit weight)",
         warnings=summarise_correlations(res.warnings, network_geometry(res.photo_angles_rad))
         + ([datum_statement(res)] if res.datum == "inner" else []),
-        bundle={
-            "cost": res.cost, "iterations": res.iterations, "total_iterations": res.total_iterations,
-            "observations": res.n_observations, "unknowns": res.n_unknowns,
-            "critical_w": res.critical_w,
-            "snooping": res.snooping,
-            "iteration_seconds": res.timings_s, "covariance_seconds": res.covariance_s,
-            "variance_components": res.variance_components,
-            "rejections": res.rejections,
-            "correlations": [w for w in res.warnings if _is_correlation(w)],
-            "cameras": camera_report(project, prob, res, camera_names(project, prob)),
-
-            "blunders": [
-                {"kind": "image", "photo": row["photo"], "point": row["point"],
-                 "w": max(abs(row["w_x"]), abs(row["w_y"]))}
-                for row in residual_rows if row["blunder"] in ("yes", "rejected")
-            ] + [
-                {"kind": "control", "point": ctrl_ids[i], "w": float(np.nanmax(np.abs(res.ctrl_w[i])))}
-                for i in np.flatnonzero(np.asarray(res.ctrl_blunder).reshape(len(ctrl_ids), 3).any(axis=1))
-            ],
-            "control_residuals": [
-                {"point": ctrl_ids[i], "res_E": float(res.ctrl_residual_m[i, 0]),
-                 "res_N": float(res.ctrl_residual_m[i, 1]), "res_H": float(res.ctrl_residual_m[i, 2]),
-                 "w_E": float(res.ctrl_w[i, 0]), "w_N": float(res.ctrl_w[i, 1]), "w_H": float(res.ctrl_w[i, 2])}
-                for i in range(len(ctrl_ids))
-            ],
-        },
+        bundle=bundle,
     )
-    if res.datum == "inner":  # report.json "datum" (with control, the datum is the control's: no entry)
-        stats.bundle["datum"] = {"type": "inner", **res.datum_info, "statement": datum_statement(res)}
     return out, stats, residual_rows

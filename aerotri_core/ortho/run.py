@@ -37,14 +37,15 @@ import os
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .. import options
-from ..atomic import staged
-from ..errors import Cancelled, InputError
+from ..atomic import describe_os_error, staged
+from ..errors import AerotriError, Cancelled, InputError
 from ..geometry import rotation
 from ..geometry.frames import LocalFrame
 from ..imaging.surface import surface_for
@@ -405,7 +406,7 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
     stats = {p: _Stats() for p in photos}
     files: list[str] = []
     ctx = _Context(run, surface, projectors, oriented, gsd)
-    with staged(out, ".aerotri-ortho-", owned=owned) as (stage, _moved):
+    with _faults_named(out), staged(out, ".aerotri-ortho-", owned=owned) as (stage, _moved):
         if r.per_photo:
             for p in photos:
                 name = f"ortho_{p}.tif"
@@ -461,6 +462,17 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
     return OrthoResult(written, mosaic_path, seam_path, out / "ortho.json", gsd, mosaic_grid, surface.description,
                        coverage, gains, run.warnings, total.error_px if total.checked else float("nan"), pixels,
                        files)
+
+
+@contextmanager
+def _faults_named(out: Path):
+    """A file-system failure while the result is staged (``ortho.json``, the seamlines), named as
+    the moves' are (``atomic.FAULTS``: disk full, quota, file size limit, permission); the staging
+    folder is already gone (``staged``)."""
+    try:
+        yield
+    except OSError as exc:
+        raise AerotriError(f"files cannot be written to {out}: {describe_os_error(exc)}") from None
 
 
 def _table_error(pr: PhotoProjector) -> float:

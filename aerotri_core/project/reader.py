@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from .document import load_document
+from .fiducial_mark import read_fiducial_mark
 from .model import (
     IO_MODELS,
     Camera,
@@ -166,6 +167,7 @@ def _read_camera(sec: _Section) -> Camera:
         radial_k=k,
         decentering_p=sec.vector("decentering_p", 2),
         calibration_sigma=read_calibration_sigma(sec.data.get("calibration_sigma"), sec.name, sec.file),
+        fiducial_mark=read_fiducial_mark(sec.data.get("fiducial_mark"), sec.name, sec.file, fiducials),
     )
 
 
@@ -264,6 +266,7 @@ def read_project(path, method: str | None = None) -> Project:
         calibrate=read_calibrate(adj.data, cameras, file),
     )
     options.datum, options.scale_points, options.scale_distance_m = read_datum(adj.data, file)
+    options.level_prior_deg = _level_prior(adj, options.datum)
 
     photo_info = _read_photos(base, meas, cameras)
     photos = [p for s in strips for p in s.photos]
@@ -445,7 +448,12 @@ UNUSED = "UNUSED"  # control.csv type of a point kept in the table but not used 
 
 
 def _read_control(path: Path, weights: Weights) -> Control:
-    return control_from_table(read_table(path, CONTROL_COLUMNS, "control"), weights)
+    """The control table; rows whose optional ``use`` cell is 0 are switched off (kept in the
+    file, not read), as in the image-point table (docs/format.md §3.4)."""
+    t = read_table(path, CONTROL_COLUMNS, "control")
+    if "use" in t.columns:
+        t = _used_rows(t)
+    return control_from_table(t, weights)
 
 
 class _RowTable(Table):
@@ -706,6 +714,20 @@ def _check_strip_heights(sec: _Section, strip: Strip) -> None:
             f"{sec.file}: strip {strip.name!r}: flying_height_m = {strip.flying_height_m:g} m is not above "
             f"ground_height_m = {strip.ground_height_m:g} m (both are heights above the datum, not above ground)"
         )
+
+
+def _level_prior(adj: _Section, datum: str) -> float | None:
+    """[adjustment] level_prior_deg: the σ (degrees) of the near-vertical prior ω = φ = 0; absent: off."""
+    if not adj.has("level_prior_deg"):
+        return None
+    sigma = adj.number("level_prior_deg", positive=True)
+    if sigma >= 90.0:
+        raise InputError(f"{adj.file}: [adjustment] level_prior_deg is the standard deviation of omega and phi, "
+                         f"degrees, below 90; got {sigma!r}")
+    if datum == "inner":
+        raise InputError(f"{adj.file}: [adjustment] level_prior_deg and datum = \"inner\" do not go together: "
+                         "a free network is levelled by nothing but its inner constraints")
+    return sigma
 
 
 def _alpha(adj: _Section) -> float:

@@ -6,9 +6,10 @@ big scan that has none; ``RasterReader.read`` reads one window of one overview l
 ``sample`` resamples (bilinear or cubic) at arbitrary pixel positions from the window that
 covers them (``SampleWindow``: one window read once, resampled many times; ``sample_separable``:
 bilinear on a grid of separate columns and rows). ``GeoTiffWriter`` writes tiled, compressed
-GeoTIFF (``BIGTIFF=IF_SAFER``) block by block and builds its overviews. Pixel convention
-(docs/CONVENTIONS.md): x = column, y = row, origin at the top-left corner of the top-left pixel,
-so the centre of pixel (col, row) is at (col + 0.5, row + 0.5).
+GeoTIFF (``BIGTIFF=IF_SAFER``) block by block and builds its overviews. ``fill_nodata`` fills a
+raster's holes in place (GDAL's FillNodata); ``png_bytes`` makes a PNG of a small 8-bit image (the
+reports' pictures). Pixel convention (docs/CONVENTIONS.md): x = column, y = row, origin at the
+top-left corner of the top-left pixel, so the centre of pixel (col, row) is at (col + 0.5, row + 0.5).
 """
 
 from __future__ import annotations
@@ -19,13 +20,15 @@ from .gdal_raster import (
     GridSpec,
     RasterReader,
     SampleWindow,
+    fill_nodata,
     have_gdal,
     open_raster,
     open_scan,
+    png_bytes,
     polygonize_labels,
     sample,
     sample_separable,
 )
 
-__all__ = ["COMPRESSIONS", "GeoTiffWriter", "GridSpec", "RasterReader", "SampleWindow", "have_gdal", "open_raster",
-           "open_scan", "polygonize_labels", "sample", "sample_separable"]
+__all__ = ["COMPRESSIONS", "GeoTiffWriter", "GridSpec", "RasterReader", "SampleWindow", "fill_nodata", "have_gdal",
+           "open_raster", "open_scan", "png_bytes", "polygonize_labels", "sample", "sample_separable"]

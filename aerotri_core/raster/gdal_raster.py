@@ -12,8 +12,9 @@ DEM). A reader may be shared by threads: its reads are serialised by a lock.
 Writing: tiled (256 × 256) GeoTIFF with ``BIGTIFF=IF_SAFER``, DEFLATE (default) or JPEG
 (YCbCr for 3-band RGB), compressed by ``num_threads`` GDAL threads, an alpha band where asked
 (with JPEG: an internal mask instead, which JPEG cannot hold in a band), and internal overviews
-(AVERAGE) built once when the writer is closed. A block writes every band in one call, aligned
-to the tiles (offsets and sizes multiples of ``TILE_PX``) so that every tile is compressed once.
+(AVERAGE, or NEAREST for classes) built once when the writer is closed. A block writes every band
+in one call, aligned to the tiles (offsets and sizes multiples of ``TILE_PX``) so that every tile
+is compressed once.
 
 Faults: GDAL's errors while writing are collected per call (a Python error handler for this
 thread, nothing on stderr) and raised as one ``AerotriError`` naming the file and the fault of
@@ -581,18 +582,21 @@ class GeoTiffWriter:
         when ``path`` is in a staging folder).
     :raises AerotriError: the file cannot be created or written (the fault named: disk full,
         quota, file size limit, permission); the unfinished file is deleted.
+    :param overview_resampling: how the overviews are made (GDAL's names): ``AVERAGE``, or
+        ``NEAREST`` / ``MODE`` for classes (codes must not be averaged).
     """
 
     def __init__(self, path, width: int, height: int, n_bands: int = 1, dtype=np.uint8,
                  grid: GridSpec | None = None, wkt: str = "", nodata: float | None = None,
                  alpha: bool = False, compress: str = "deflate", jpeg_quality: int = JPEG_QUALITY,
-                 num_threads: int = 1, display=None):
+                 num_threads: int = 1, display=None, overview_resampling: str = "AVERAGE"):
         from osgeo import gdal_array
 
         self.path = Path(path)
         self.display = Path(display) if display is not None else self.path
         self.dtype = np.dtype(dtype)
         self.n_bands = n_bands
+        self.overview_resampling = overview_resampling
         self.width, self.height = int(width), int(height)
         self.compress = str(compress).lower()
         if self.compress not in COMPRESSIONS:
@@ -682,7 +686,8 @@ class GeoTiffWriter:
             self._ds.FlushCache()
             if overviews and not failures.messages:
                 factors = overview_factors(self.width, self.height)
-                if factors and self._ds.BuildOverviews("AVERAGE", factors) != 0 and not failures.messages:
+                built = not factors or self._ds.BuildOverviews(self.overview_resampling, factors) == 0
+                if not built and not failures.messages:
                     failures.messages.append("building the overviews failed")
             if not failures.messages:
                 self._ds.FlushCache()
@@ -804,3 +809,47 @@ def polygonize_labels(labels: np.ndarray, grid: GridSpec, wkt: str, names: list[
         tmp = None
         mem = None
     return len(merged)
+
+
+def fill_nodata(path, max_distance_px: float) -> None:
+    """Fill the nodata cells of band 1 of a GeoTIFF in place from their valid surroundings: GDAL's
+    FillNodata (inverse-distance weighting from the four quadrants up to ``max_distance_px``,
+    no smoothing), which works by lines and keeps memory bounded for any raster size."""
+    with _quiet_no_pam() as gdal:
+        ds = gdal.OpenEx(str(path), gdal.OF_RASTER | gdal.OF_UPDATE)
+        if ds is None:
+            raise InputError(f"{path} cannot be opened to fill its holes: {gdal.GetLastErrorMsg()}")
+        band = ds.GetRasterBand(1)
+        if gdal.FillNodata(band, None, float(max_distance_px), 0) != 0:
+            raise InputError(f"{path}: filling the holes failed: {gdal.GetLastErrorMsg()}")
+        ds.FlushCache()
+        ds = None
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """An 8-bit image (h × w grey, or h × w × 3 RGB, or h × w × 4 RGBA) as PNG bytes (GDAL's PNG driver)."""
+    gdal = _gdal()
+    a = np.asarray(image)
+    if a.ndim == 2:
+        a = a[:, :, None]
+    h, w, n = a.shape
+    name = f"/vsimem/aerotri_png_{os.getpid()}_{id(a)}.png"
+    with _quiet_no_pam():
+        mem = gdal.GetDriverByName("MEM").Create("", w, h, n, gdal.GDT_Byte)
+        for k in range(n):
+            mem.GetRasterBand(k + 1).WriteArray(np.ascontiguousarray(a[:, :, k], dtype=np.uint8))
+        if n == 4:
+            mem.GetRasterBand(4).SetColorInterpretation(gdal.GCI_AlphaBand)
+        out = gdal.GetDriverByName("PNG").CreateCopy(name, mem)
+        if out is None:
+            raise InputError(f"a PNG could not be made: {gdal.GetLastErrorMsg()}")
+        out = None
+        mem = None
+        f = gdal.VSIFOpenL(name, "rb")
+        gdal.VSIFSeekL(f, 0, 2)
+        size = gdal.VSIFTellL(f)
+        gdal.VSIFSeekL(f, 0, 0)
+        data = gdal.VSIFReadL(1, size, f)
+        gdal.VSIFCloseL(f)
+        gdal.Unlink(name)
+    return bytes(data)
