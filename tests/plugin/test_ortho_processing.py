@@ -75,6 +75,9 @@ def test_processing_run_mosaic_against_truth_loaded_and_seen(plugin, rendered, t
 
     dem = QgsRasterLayer(str(rendered / "dem.tif"), "dem")
     assert dem.isValid()
+    # the project owns the layer (as a layer of the map is): a layer in no project, passed to Processing and
+    # left to Python's garbage collection, is destroyed after QGIS has exited — a crash at exit
+    QgsProject.instance().addMapLayer(dem)
     result = processing.runAndLoadResults("aerotri:orthorectify", {
         "PROJECT": str(rendered / "project.toml"), "SOLUTION": str(rendered / "run"), "DEM": dem,
         "MOSAIC": True, "PER_PHOTO": True, "BALANCE": True, "FIDUCIAL_MASK_MM": 6.2,
