@@ -121,10 +121,16 @@ class PhotoProjector:
         proj = self.lattice.project(e_m, n_m, heights, exact_heights)
         col, row = proj.col.ravel(), proj.row.ravel()
         valid = proj.front.ravel().copy()
+        unseen = proj.no_height.ravel() if proj.no_height is not None else None
+        if unseen is not None:  # tested like the rest, then taken out: which pixels the photo would show
+            valid |= unseen
         box = [np.inf, -np.inf, np.inf, -np.inf]
         for s in range(0, valid.size, CHUNK_PX):
             sl = slice(s, s + CHUNK_PX)
             ok = self._valid_xy(col[sl], row[sl], valid[sl])
+            if unseen is not None:
+                unseen[sl] &= ok
+                ok &= ~unseen[sl]
             valid[sl] = ok
             if ok.any():
                 c, r = col[sl], row[sl]
@@ -132,7 +138,8 @@ class PhotoProjector:
                        max(box[1], np.max(c, where=ok, initial=-np.inf)),
                        min(box[2], np.min(r, where=ok, initial=np.inf)),
                        max(box[3], np.max(r, where=ok, initial=-np.inf))]
-        return BlockPixels(col, row, valid, proj, tuple(box) if np.isfinite(box).all() else None)
+        return BlockPixels(col, row, valid, proj, tuple(box) if np.isfinite(box).all() else None,
+                           unseen if unseen is not None and unseen.any() else None)
 
     def values(self, px: np.ndarray, ok: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray]:
         """Resampled scan values (bands × N) at scan px (N×2) where ``ok``; returns (values, valid)."""
@@ -187,3 +194,8 @@ class BlockPixels:
     valid: np.ndarray
     projection: BlockProjection
     box: tuple[float, float, float, float] | None
+    no_height: np.ndarray | None = None  # (flat) pixels on the photo's format whose ground has no height
+
+    @property
+    def no_height_px(self) -> int:
+        return int(self.no_height.sum()) if self.no_height is not None else 0

@@ -111,6 +111,8 @@ class BlockProjection:
     step_px: int  # the lattice step used (0: exact, pixel by pixel)
     error_px: float  # the largest difference from the exact chain at the check points (NaN: none checked)
     checked: int  # check points compared
+    no_height: np.ndarray | None = None  # pixels without a height that are in front at a height of the terrain
+    # (their col, row computed there: the caller tells which of them fall on the photo); None: every pixel has one
 
 
 class LatticeProjector:
@@ -141,10 +143,10 @@ class LatticeProjector:
         the lattice cells' centres against the exact chain with ``exact_heights(E, N)`` and refined
         until within the tolerance."""
         while True:
-            col, row, front = self._interpolated(e_m, n_m, heights, step)
+            col, row, front, unseen = self._interpolated(e_m, n_m, heights, step)
             err, n = self._check(e_m, n_m, heights, exact_heights, col, row, step)
             if err <= self.tolerance_px or n == 0:
-                return BlockProjection(col, row, front, step, err if n else float("nan"), n)
+                return BlockProjection(col, row, front, step, err if n else float("nan"), n, unseen)
             if step // 2 < MIN_STEP_PX:
                 return self._exact(e_m, n_m, exact_heights, err, n)
             step //= 2
@@ -263,9 +265,11 @@ class LatticeProjector:
                         s = np.where(fr, -self.f / uz, 0.0)  # collinearity: (x, y) = −f (u_x, u_y) / u_z
                         col[r0:r1], row[r0:r1] = self.table((v[0] + h * v[3]) * s, (v[1] + h * v[4]) * s)
                 front[r0:r1] = fr
-        if none.any():
+        unseen = None
+        if none.any():  # no height: not in front; where it would be at h_ref, said so (the pixels without height)
+            unseen = front & none
             front &= ~none
-        return col, row, front
+        return col, row, front, unseen
 
     # --- the check and the exact chain -------------------------------------------------
 
@@ -308,4 +312,14 @@ class LatticeProjector:
 
     def _exact(self, e_m, n_m, exact_heights, err, n) -> BlockProjection:
         col, row, front = self.exact(e_m, n_m, exact_heights)
-        return BlockProjection(col, row, front, 0, 0.0, n)
+        none = np.isnan(col)  # no height (``exact``): projected at a height of the terrain to tell where they fall
+        unseen = None
+        if none.any():
+            ge, gn = np.meshgrid(e_m, n_m)
+            local = self.frame.local_from_crs(np.column_stack([ge[none], gn[none], np.full(int(none.sum()),
+                                                                                             self.height_m)]))
+            m, fr = self.geometry.measured_from_local(local)
+            col[none], row[none] = m[:, 0], m[:, 1]
+            unseen = np.zeros(col.shape, bool)
+            unseen[none] = fr
+        return BlockProjection(col, row, front, 0, 0.0, n, unseen)

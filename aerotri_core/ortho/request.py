@@ -80,3 +80,4 @@ class OrthoResult:
     interpolation_error_px: float = float("nan")  # the largest difference from the exact projection measured
     pixels: int = 0  # pixels written, all rasters together
     files: list[str] = field(default_factory=list)  # the names of the files of this result in out_dir
+    no_height_px: int = 0  # pixels on a photo whose ground has no height (no data): the mosaic's, else the photos'

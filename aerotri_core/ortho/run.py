@@ -392,7 +392,7 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
         pr.level = scans[p].level_for(gsd / native[p]) if gsd / native[p] >= 2 else 0
     mosaic_grid = _union([grids[p] for p in photos])
     pixels = _check_size(r, photos, grids, mosaic_grid, scans, gsd)
-    _check_coverage(surface, rings, r.dem)
+    _check_coverage(surface, rings, r.dem, run.warnings)
 
     photo_blocks = sum(_n_blocks(grids[p], r.block_px) for p in photos) if r.per_photo else 0
     mosaic_blocks = _n_blocks(mosaic_grid, r.block_px) if r.mosaic else 0
@@ -400,6 +400,8 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
     out = Path(r.out_dir)
     wkt = frame.wkt
     coverage: dict[str, float] = {}
+    no_height: dict[str, int] = {}
+    mosaic_no_height = None
     written: dict[str, Path] = {}
     gains = {p: 1.0 for p in photos}
     mosaic_path = seam_path = None
@@ -410,17 +412,18 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
         if r.per_photo:
             for p in photos:
                 name = f"ortho_{p}.tif"
-                coverage[p] = ctx.write_photo(stage / name, out / name, grids[p], p, wkt, stats[p])
+                coverage[p], no_height[p] = ctx.write_photo(stage / name, out / name, grids[p], p, wkt, stats[p])
                 written[p] = out / name
                 files.append(name)
         if r.mosaic:
             if r.balance:
                 gains = _gains(run, mosaic_grid, projectors, frame, surface)
             if r.per_photo:
-                ctx.compose_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids,
-                                   {p: stage / f"ortho_{p}.tif" for p in photos}, wkt, gains)
+                mosaic_no_height = ctx.compose_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids,
+                                                      {p: stage / f"ortho_{p}.tif" for p in photos}, wkt, gains)
             else:
-                ctx.write_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids, wkt, gains, stats)
+                mosaic_no_height = ctx.write_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids, wkt,
+                                                    gains, stats)
             n_poly = _seamlines(run, stage / "seamlines.geojson", mosaic_grid, projectors, oriented, frame, surface,
                                 wkt, photos)
             if n_poly == 0:
@@ -431,6 +434,11 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
             if r.per_photo and coverage.get(p, 1.0) < LOW_COVERAGE:
                 run.warnings.append(f"photo {p}: only {coverage[p]:.0%} of its orthophoto has data (check the scan, "
                                     "its interior orientation and the masks)")
+        n_none = mosaic_no_height if mosaic_no_height is not None else sum(no_height.values())
+        if n_none:
+            where = "of the mosaic" if mosaic_no_height is not None else "of the photo rasters"
+            run.warnings.append(f"{n_none} pixels {where} have no height in the surface ({surface.description}: "
+                                "its nodata, NaN or beyond its edge): no data there")
         total = _Stats()
         for s in stats.values():
             total.merge(s)
@@ -446,7 +454,9 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
             "interpolation": {"tolerance_px": lattice.TOLERANCE_PX,
                               "table_error_px": max(_table_error(pr) for pr in projectors.values()),
                               **total.report()},
+            "no_height": {"mosaic_px": mosaic_no_height, "photo_px": sum(no_height.values()) if r.per_photo else None},
             "photos": {p: {"raster": f"ortho_{p}.tif" if r.per_photo else None, "coverage": coverage.get(p),
+                           "no_height_px": no_height.get(p),
                            "native_gsd_m": native[p], "overview_level": projectors[p].level, "gain": gains[p],
                            "interpolation_error_px": stats[p].error_px if stats[p].checked else None,
                            "interpolation_table_error_px": _table_error(projectors[p])}
@@ -461,7 +471,7 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
         run.progress_cb(1.0, "done")
     return OrthoResult(written, mosaic_path, seam_path, out / "ortho.json", gsd, mosaic_grid, surface.description,
                        coverage, gains, run.warnings, total.error_px if total.checked else float("nan"), pixels,
-                       files)
+                       files, n_none)
 
 
 @contextmanager
@@ -524,35 +534,42 @@ class _Context:
     # --- one photo -------------------------------------------------------------------------
 
     def _photo_block(self, p: str, grid: GridSpec, col0: int, row0: int, bw: int, bh: int):
-        """(data bands × bh × bw, alpha, pixels with data, projection) of one block of a photo's raster."""
+        """(data bands × bh × bw, alpha, pixels with data, projection, pixels without height) of one block
+        of a photo's raster."""
         pr = self.projectors[p]
         e, n = _axes(grid, col0, row0, bw, bh)
         heights = self.surface.heights_grid(e, n)
         b = pr.block(e, n, heights, self.surface.heights)
         vals, good = pr.block_values(b, self.run.r.resampling)
         data = _cast(vals, pr.scan.dtype).reshape(-1, bh, bw)
-        return data, _alpha(good, (bh, bw)), int(good.sum()), b.projection
+        return data, _alpha(good, (bh, bw)), int(good.sum()), b.projection, b.no_height_px
 
-    def write_photo(self, path: Path, display: Path, grid: GridSpec, p: str, wkt: str, stats: _Stats) -> float:
+    def write_photo(self, path: Path, display: Path, grid: GridSpec, p: str, wkt: str,
+                    stats: _Stats) -> tuple[float, int]:
+        """Write one photo's raster: (the fraction of its grid with data, its pixels without height)."""
         pr = self.projectors[p]
-        seen = [0]
+        seen = [0, 0]
         with self._writer(path, display, grid, wkt, pr.scan.n_bands, pr.scan.dtype) as w:
             def consume(job, result):
-                data, alpha, n_good, proj = result
+                data, alpha, n_good, proj, n_none = result
                 w.write(job[2], job[3], data, alpha=alpha)
                 seen[0] += n_good
+                seen[1] += n_none
                 stats.add(proj)
                 self.run.tick(f"orthophoto of {p}")
 
             self.run.in_order(((p, grid, *b) for b in _blocks(grid, self.run.r.block_px)), self._photo_block,
                               consume)
             self.run.check_cancel()
-        return seen[0] / float(grid.width * grid.height)
+        return seen[0] / float(grid.width * grid.height), seen[1]
 
     # --- the mosaic from the photo rasters (no second resampling) ---------------------------
 
     def compose_mosaic(self, path: Path, display: Path, grid: GridSpec, grids, rasters: dict[str, Path], wkt,
-                       gains) -> None:
+                       gains) -> int:
+        """The mosaic from the photo rasters; returns its pixels without height (on a photo's format,
+        no height: projected again only in the blocks where the surface has no height somewhere)."""
+        none_px: dict[tuple[int, int], int] = {}
         readers = {p: open_raster(rasters[p], f"orthophoto of photo {p}") for p in rasters}
         try:
             offset = {p: (int(round((grid.x0_m - grids[p].x0_m) / grid.gsd_m)),
@@ -572,25 +589,45 @@ class _Context:
                     if take.any():
                         best[take] = d2[take]
                         out[:, take] = data[:, take] * gains[p] if gains[p] != 1.0 else data[:, take]
+                none_px[(col0, row0)] = self._no_height(e, n, cands)
                 return _cast(out, self.dtype), _alpha(np.isfinite(best), (bh, bw))
 
             self._write_blocks(path, display, grid, wkt, block)
         finally:
             for rd in readers.values():
                 rd.close()
+        return sum(none_px.values())
+
+    def _no_height(self, e: np.ndarray, n: np.ndarray, cands: list[str]) -> int:
+        """Pixels of a mosaic block (E[j], N[i]) whose ground has no height and that a photo of
+        ``cands`` would show (on its format at a height of the terrain)."""
+        if not cands:
+            return 0
+        heights = self.surface.heights_grid(e, n)
+        if not np.isnan(heights).any():
+            return 0
+        unseen = np.zeros(heights.size, bool)
+        for p in cands:
+            b = self.projectors[p].block(e, n, heights, self.surface.heights)
+            if b.no_height is not None:
+                unseen |= b.no_height
+        return int(unseen.sum())
 
     # --- the mosaic computed directly (each pixel resampled once, from the photo chosen) ----
 
     def write_mosaic(self, path: Path, display: Path, grid: GridSpec, grids, wkt, gains,
-                     stats: dict[str, _Stats]) -> None:
+                     stats: dict[str, _Stats]) -> int:
+        """The mosaic computed directly; returns its pixels without height (on a photo's format)."""
         photos = list(self.projectors)
         results: dict[tuple[int, int], list] = {}
+        none_px = [0]
 
         def block(col0, row0, bw, bh):
             cands = [p for p in photos if _intersects(grid, col0, row0, bw, bh, grids[p])]
             out = np.zeros((self.n_bands, bw * bh))
             valid = np.zeros(bw * bh, bool)
             projs = []
+            unseen = None
             if cands:
                 e, n = _axes(grid, col0, row0, bw, bh)
                 heights = self.surface.heights_grid(e, n)
@@ -603,6 +640,8 @@ class _Context:
                     d2[k] = np.where(b.valid, ((ge - c[0]) ** 2 + (gn - c[1]) ** 2).ravel(), np.inf)
                     pix.append(b)
                     projs.append((p, b.projection))
+                    if b.no_height is not None:
+                        unseen = b.no_height if unseen is None else unseen | b.no_height
                 open_ = np.isfinite(d2).any(axis=0)
                 while open_.any():  # the nearest nadir first; a photo whose scan has no value here: the next
                     k_best = np.argmin(d2, axis=0)
@@ -617,14 +656,17 @@ class _Context:
                         open_ &= ~use
                         d2[k, sel & ~good] = np.inf
                     open_ &= np.isfinite(d2).any(axis=0)
-            results[(col0, row0)] = projs
+            results[(col0, row0)] = [projs, int(unseen.sum()) if unseen is not None else 0]
             return _cast(out, self.dtype).reshape(self.n_bands, bh, bw), _alpha(valid, (bh, bw))
 
         def after(job):
-            for p, proj in results.pop((job[0], job[1]), []):
+            projs, n_none = results.pop((job[0], job[1]), [[], 0])
+            for p, proj in projs:
                 stats[p].add(proj)
+            none_px[0] += n_none
 
         self._write_blocks(path, display, grid, wkt, block, after)
+        return none_px[0]
 
     def _write_blocks(self, path, display, grid, wkt, block, after=None) -> None:
         with self._writer(path, display, grid, wkt, self.n_bands, self.dtype) as w:
@@ -659,9 +701,11 @@ def _check_surface_height(surface, ground, oriented, photos, h_lo: float, h_hi: 
                          "them); check height, or the DEM's heights and vertical reference")
 
 
-def _check_coverage(surface, rings: dict[str, np.ndarray], dem) -> None:
-    """Every photo's footprint must lie on the surface (a DEM may not cover it)."""
-    short = []
+def _check_coverage(surface, rings: dict[str, np.ndarray], dem, warnings: list[str]) -> None:
+    """A DEM is taken as it is, holes and all (a stereo DEM's nodata): its pixels without height get no
+    data. Only a photo under whose footprint the surface gives no height at all is refused (a DEM of
+    another place, or one that misses the photo); one with a part uncovered is warned about."""
+    short, part = [], []
     for p, ring in rings.items():
         poly = ring
         lo, hi = poly.min(axis=0), poly.max(axis=0)
@@ -670,11 +714,16 @@ def _check_coverage(surface, rings: dict[str, np.ndarray], dem) -> None:
         inside = _inside(poly, gx.ravel(), gy.ravel())
         h = surface.heights(gx.ravel()[inside], gy.ravel()[inside])
         frac = float(np.mean(~np.isfinite(h))) if h.size else 1.0
-        if frac > 0.01:
-            short.append(f"{p} ({frac:.0%} uncovered)")
+        if frac >= 1.0:
+            short.append(p)
+        elif frac > 0.01:
+            part.append(f"{p} ({frac:.0%})")
     if short:
-        raise InputError(f"the DEM {dem} does not cover the photos: {', '.join(short)}; give a DEM over the whole "
-                         "block (in any CRS), or --height")
+        raise InputError(f"the DEM {dem} does not cover the photos: {', '.join(short)} — it gives no height under "
+                         "them (its nodata, NaN, or beyond its edge everywhere under them); give a DEM over these "
+                         "photos (in any CRS), or --height")
+    if part:
+        warnings.append(f"the DEM {dem} has no height under part of photo(s) {', '.join(part)}: no data there")
 
 
 def _inside(ring: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:

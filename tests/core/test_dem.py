@@ -179,6 +179,59 @@ def test_the_orthophoto_on_this_dem_meets_the_orthophotos_bound(strip, dem, tmp_
     assert p90["ours"] <= 0.5 and p90["true"] <= 0.5, p90
 
 
+def test_ortho_takes_the_dem_as_it_is_with_its_nodata(strip, dem, tmp_path):
+    """Issue 25 item 4: ``aerotri ortho --dem DIR/dem.tif`` takes the DEM as ``aerotri dem`` writes it:
+    filled (``--fill interpolate``), and unfilled — float32, nodata −9999 in every cell without a
+    match, written as ``dem.writing`` writes it (here: the filled DEM less its filled cells, by
+    ``dem_fill.tif``). Through the command line, every photo and the mosaic: where an orthophoto has
+    data the DEM has a height; the unfilled DEM's orthophotos are the filled one's less the pixels
+    without height, which ``ortho.json`` counts; both mosaics meet the tile-shift bound on the truth."""
+    from test_ortho import strip_interior, tile_statistics
+
+    from aerotri_core.dem.writing import NODATA
+    from aerotri_core.raster import GeoTiffWriter
+
+    with open_raster(dem.dem) as d, open_raster(dem.fill) as f:
+        dg, wkt = d.grid(), d.wkt
+        heights, _ok = d.read(0, 0, dg.width, dg.height)
+        code, _ = f.read(0, 0, dg.width, dg.height)
+    measured = code[0] == FILL_CODES["measured"]
+    assert 0.01 < 1 - measured.mean() < 0.9  # holes (and the area beyond the stereo area)
+    unfilled = tmp_path / "dem_unfilled.tif"
+    with GeoTiffWriter(unfilled, dg.width, dg.height, 1, np.float32, grid=dg, wkt=wkt, nodata=NODATA) as w:
+        w.write(0, 0, np.where(measured, heights[0], NODATA).astype(np.float32))
+    reports, alpha, grid = {}, {}, {}
+    for name, surface in (("filled", dem.dem), ("unfilled", unfilled)):
+        out = tmp_path / name
+        assert cli_main(["ortho", str(strip.project_path), "--solution", str(strip.out_dir / "run"), "--out",
+                         str(out), "--dem", str(surface), "--gsd", str(4 * SCAN_GSD_M), "--mosaic"]) == 0
+        reports[name] = json.loads((out / "ortho.json").read_text())
+        with open_raster(surface) as d:
+            _h, have = d.read(0, 0, dg.width, dg.height)
+        for p in ("1001", "1002", "1003", "mosaic"):
+            with open_raster(out / ("mosaic.tif" if p == "mosaic" else f"ortho_{p}.tif")) as o:
+                g = o.grid()
+                _data, alpha[name, p] = o.read(0, 0, g.width, g.height)
+            grid[p] = g
+            rows_, cols_ = np.nonzero(alpha[name, p])
+            e, n = g.x0_m + (cols_[::31] + 0.5) * g.gsd_m, g.y0_m - (rows_[::31] + 0.5) * g.gsd_m
+            dc, dr = dg.pixel_of(e, n)
+            assert have[dr.astype(int), dc.astype(int)].all(), (name, p)  # data only where the DEM has a height
+        shifts, corrs, _cov = tile_statistics(out / "mosaic.tif", strip.truth_ortho_path,
+                                              strip_interior(strip.out_dir, 2300.0))
+        assert len(shifts) > 100 and corrs.min() >= 0.8 and float(np.percentile(shifts, 90)) <= 0.5, name
+    rep = reports["unfilled"]
+    for p in ("1001", "1002", "1003", "mosaic"):
+        a, b = alpha["unfilled", p], alpha["filled", p]
+        assert not (a & ~b).any(), p  # nothing where the filled DEM gives nothing
+        lost = int((b & ~a).sum())
+        counted = rep["no_height"]["mosaic_px"] if p == "mosaic" else rep["photos"][p]["no_height_px"]
+        assert lost > 1000 and abs(counted - lost) <= 0.03 * lost + 100, (p, counted, lost)
+        assert (reports["filled"]["no_height"]["mosaic_px"] if p == "mosaic"
+                else reports["filled"]["photos"][p]["no_height_px"]) < counted
+    assert any("no height" in w for w in rep["warnings"])
+
+
 def test_the_rasters(strip, dem):
     from osgeo import gdal
 

@@ -191,6 +191,75 @@ def test_a_nan_hole_without_nodata_is_no_height(strip, reference, tmp_path):
     same_raster(res2.photo_rasters["1002"], res.photo_rasters["1002"], max_dn=0.0, share=1.0)
 
 
+def test_a_dem_with_a_hole_is_taken_as_it_is(strip, reference, tmp_path):
+    """Issue 25: ``ortho --dem`` takes a DEM with holes (declared nodata, as ``aerotri dem`` writes
+    them) as it is, through the command line: outside the hole every raster is the complete DEM's,
+    where the ground has no height there is no data, and ``ortho.json`` counts those pixels. The hole
+    (400 m × 400 m under the middle photo's nadir, ~3 % of a footprint) was refused before (> 1 %)."""
+    h = dem_values(strip)
+    ds = gdal.Open(str(strip.dem_path))
+    gt = ds.GetGeoTransform()
+    ds = None
+    tp = {r.split(",")[0]: r.split(",") for r in (strip.out_dir / "truth_photos.csv").read_text().splitlines()[1:]}
+    e, n = float(tp["1002"][1]), float(tp["1002"][2])
+    c, r = int((e - gt[0]) / gt[1]), int((n - gt[3]) / gt[5])
+    half = int(round(200.0 / gt[1]))
+    c0, c1, r0, r1 = c - half, c + half, r - half, r + half  # the hole's DEM pixels [c0, c1) × [r0, r1)
+    h[r0:r1, c0:c1] = -9999.0
+    dem = write_dem(tmp_path / "hole.tif", strip.dem_path, h.astype(np.float32), nodata=-9999.0)
+    out = tmp_path / "o"
+    res = cli("ortho", strip.project_path, "--solution", strip.out_dir / "run", "--out", out, "--dem", dem,
+              "--mosaic", "--fiducial-mask-mm", MASK_MM)
+    assert res.returncode == 0, res.stderr[-2000:]
+    report = json.loads((out / "ortho.json").read_text())
+    pairs = [(out / f"ortho_{p}.tif", reference.photo_rasters[p], report["photos"][p]["no_height_px"])
+             for p in reference.photo_rasters]
+    pairs.append((out / "mosaic.tif", reference.mosaic, report["no_height"]["mosaic_px"]))
+    for got, ref, counted in pairs:
+        va, ma = read(got)
+        vb, mb = read(ref)
+        assert not (ma & ~mb).any()  # nothing new
+        d = np.abs(va - vb)[ma]
+        assert d.max() <= 1.0 and (d == 0).mean() >= 0.995, (got.name, d.max(), (d == 0).mean())
+        lost = mb & ~ma
+        with open_raster(got) as o:
+            g = o.grid()
+        rows, cols = np.nonzero(lost)
+        le, ln = g.x0_m + (cols + 0.5) * g.gsd_m, g.y0_m - (rows + 0.5) * g.gsd_m
+        dc, dr = (le - gt[0]) / gt[1] - 0.5, (ln - gt[3]) / gt[5] - 0.5  # DEM pixel-centre coordinates
+        # every pixel lost lies on the hole or on its bilinear rim (one DEM pixel)
+        assert ((dc > c0 - 1) & (dc < c1) & (dr > r0 - 1) & (dr < r1)).all(), got.name
+        ic, ir = g.pixel_of(np.array([e]), np.array([n]))
+        assert lost[int(ir[0]), int(ic[0])], got.name  # the nadir of 1002 is in the hole: no data there
+        area_px = ((c1 - c0 - 1) * gt[1] / g.gsd_m) * ((r1 - r0 - 1) * -gt[5] / g.gsd_m)
+        if got.name in ("ortho_1002.tif", "mosaic.tif"):  # 1002 and the mosaic see the whole hole
+            assert lost.sum() >= 0.95 * area_px, (got.name, int(lost.sum()), area_px)
+        assert abs(counted - int(lost.sum())) <= 0.01 * lost.sum() + 50, (got.name, counted, int(lost.sum()))
+    assert report["no_height"]["photo_px"] == sum(report["photos"][p]["no_height_px"] for p in report["photos"])
+    assert any("no height" in w for w in report["warnings"])
+
+
+def test_a_dem_without_height_under_a_photo_is_refused(strip, tmp_path):
+    """Only a DEM that gives no height at all under a photo is refused, naming the DEM and the photo."""
+    h = dem_values(strip)
+    ds = gdal.Open(str(strip.dem_path))
+    gt = ds.GetGeoTransform()
+    ds = None
+    tp = {r.split(",")[0]: r.split(",") for r in (strip.out_dir / "truth_photos.csv").read_text().splitlines()[1:]}
+    c = int((0.5 * (float(tp["1001"][1]) + float(tp["1002"][1])) - gt[0]) / gt[1])  # between the first two nadirs
+    h[:, :c] = -9999.0  # nothing under most of photo 1001 …
+    dem = write_dem(tmp_path / "half.tif", strip.dem_path, h.astype(np.float32), nodata=-9999.0)
+    res = orthorectify(request(strip, tmp_path / "ok", dem=dem, photos=["1002"]))  # … 1002 is fine
+    assert res.photo_rasters["1002"].exists()
+    h[:, :] = -9999.0
+    h[:3, :3] = dem_values(strip)[:3, :3]  # one corner of true heights, under no photo
+    dem = write_dem(tmp_path / "none.tif", strip.dem_path, h.astype(np.float32), nodata=-9999.0)
+    r = cli("ortho", strip.project_path, "--solution", strip.out_dir / "run", "--out", tmp_path / "o", "--dem", dem,
+            "--photos", "1001")
+    one_line_error(r, "none.tif", "1001", "no height")
+    nothing_left(tmp_path / "o")
+
+
 def test_a_dem_of_an_unknown_unit_is_refused(strip, tmp_path):
     dem = write_dem(tmp_path / "f.tif", strip.dem_path, dem_values(strip), unit="furlong")
     r = cli("ortho", strip.project_path, "--solution", strip.out_dir / "run", "--out", tmp_path / "o", "--dem", dem)
