@@ -200,7 +200,7 @@ def test_ortho_takes_the_dem_as_it_is_with_its_nodata(strip, dem, tmp_path):
     unfilled = tmp_path / "dem_unfilled.tif"
     with GeoTiffWriter(unfilled, dg.width, dg.height, 1, np.float32, grid=dg, wkt=wkt, nodata=NODATA) as w:
         w.write(0, 0, np.where(measured, heights[0], NODATA).astype(np.float32))
-    reports, alpha, grid = {}, {}, {}
+    reports, rasters = {}, {}
     for name, surface in (("filled", dem.dem), ("unfilled", unfilled)):
         out = tmp_path / name
         assert cli_main(["ortho", str(strip.project_path), "--solution", str(strip.out_dir / "run"), "--out",
@@ -211,24 +211,33 @@ def test_ortho_takes_the_dem_as_it_is_with_its_nodata(strip, dem, tmp_path):
         for p in ("1001", "1002", "1003", "mosaic"):
             with open_raster(out / ("mosaic.tif" if p == "mosaic" else f"ortho_{p}.tif")) as o:
                 g = o.grid()
-                _data, alpha[name, p] = o.read(0, 0, g.width, g.height)
-            grid[p] = g
-            rows_, cols_ = np.nonzero(alpha[name, p])
+                data, alpha = o.read(0, 0, g.width, g.height)
+            rasters[name, p] = (g, data[0].astype(float), alpha)
+            rows_, cols_ = np.nonzero(alpha)
             e, n = g.x0_m + (cols_[::31] + 0.5) * g.gsd_m, g.y0_m - (rows_[::31] + 0.5) * g.gsd_m
             dc, dr = dg.pixel_of(e, n)
             assert have[dr.astype(int), dc.astype(int)].all(), (name, p)  # data only where the DEM has a height
         shifts, corrs, _cov = tile_statistics(out / "mosaic.tif", strip.truth_ortho_path,
                                               strip_interior(strip.out_dir, 2300.0))
         assert len(shifts) > 100 and corrs.min() >= 0.8 and float(np.percentile(shifts, 90)) <= 0.5, name
-    rep = reports["unfilled"]
+    rep, filled = reports["unfilled"], reports["filled"]
     for p in ("1001", "1002", "1003", "mosaic"):
-        a, b = alpha["unfilled", p], alpha["filled", p]
-        assert not (a & ~b).any(), p  # nothing where the filled DEM gives nothing
-        lost = int((b & ~a).sum())
+        (ga, va, a), (gb, vb, b) = rasters["unfilled", p], rasters["filled", p]
+        dx, dy = int(round((gb.x0_m - ga.x0_m) / ga.gsd_m)), int(round((ga.y0_m - gb.y0_m) / ga.gsd_m))
+        c0, r0 = max(0, dx), max(0, dy)  # the grids differ (the footprints on each DEM's height range), one lattice
+        c1, r1 = min(a.shape[1], dx + b.shape[1]), min(a.shape[0], dy + b.shape[0])
+        inner = (slice(r0, r1), slice(c0, c1))
+        other = (slice(r0 - dy, r1 - dy), slice(c0 - dx, c1 - dx))
+        assert a.sum() == a[inner].sum(), p  # no data beyond the filled DEM's grid
+        aa, bb = a[inner], b[other]
+        assert not (aa & ~bb).any(), p  # nothing where the filled DEM gives nothing
+        d = np.abs(va[inner] - vb[other])[aa & bb]
+        assert d.max() <= 1.0 and (d == 0).mean() >= 0.999, (p, d.max(), (d == 0).mean())  # the same elsewhere
+        lost = int((bb & ~aa).sum())
         counted = rep["no_height"]["mosaic_px"] if p == "mosaic" else rep["photos"][p]["no_height_px"]
-        assert lost > 1000 and abs(counted - lost) <= 0.03 * lost + 100, (p, counted, lost)
-        assert (reports["filled"]["no_height"]["mosaic_px"] if p == "mosaic"
-                else reports["filled"]["photos"][p]["no_height_px"]) < counted
+        counted_filled = filled["no_height"]["mosaic_px"] if p == "mosaic" else filled["photos"][p]["no_height_px"]
+        # counted: the pixels lost, and those without height in both (at the format's edge: within a few %)
+        assert lost > 1000 and 0.98 * lost <= counted <= 1.02 * (lost + counted_filled), (p, counted, lost)
     assert any("no height" in w for w in rep["warnings"])
 
 
