@@ -173,7 +173,8 @@ def test_errors_name_what_is_wrong(block, tmp_path):
     with GeoTiffWriter(part, 100, 100, 1, np.float32, grid=GridSpec(g.x0_m, g.y0_m, g.gsd_m, 100, 100),
                        wkt=wkt) as w:
         w.write(0, 0, np.full((100, 100), 220.0, np.float32))
-    with pytest.raises(InputError, match="does not cover the photos: 1001"):
+    # (1001 lies partly on the corner: taken, its pixels without height no data; the others have none)
+    with pytest.raises(InputError, match="does not cover the photos: 1002, 1003, 1004, 1005, 1006 — it gives no"):
         orthorectify(OrthoRequest(**base, dem=part))
     nocrs = tmp_path / "nocrs.tif"
     with GeoTiffWriter(nocrs, 100, 100, 1, np.float32, grid=GridSpec(g.x0_m, g.y0_m, g.gsd_m, 100, 100)) as w:
