@@ -17,6 +17,7 @@ lock is held only for the renames, so a second writer waits milliseconds, not a 
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import signal
@@ -24,7 +25,7 @@ import socket
 import sys
 import tempfile
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -33,15 +34,50 @@ from .errors import AerotriError
 LOCK_NAME = ".aerotri-lock"  # the lock file, where a folder cannot be locked itself
 
 
+# what a failed write means, in words a user acts on (the file system's errno → the fault)
+FAULTS = {
+    errno.ENOSPC: "the disk is full",
+    errno.EDQUOT: "the disk quota is exceeded",
+    errno.EFBIG: "the file size limit is reached",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+    errno.EROFS: "the file system is read-only",
+    errno.EIO: "an input/output error of the disk",
+}
+SIDECARS = (".aux.xml", ".ovr")  # what GDAL and QGIS write beside a raster; stale once the raster is replaced
+
+
+def fault_of(err: int | None, text: str = "") -> str | None:
+    """The file-system fault behind an errno or an error text (GDAL's and libtiff's messages carry
+    ``strerror``), in words: "the disk is full (No space left on device)"; None when neither says."""
+    for code, words in FAULTS.items():
+        if err == code or (text and os.strerror(code).lower() in text.lower()):
+            return f"{words} ({os.strerror(code)})"
+    return None
+
+
+def describe_os_error(exc: OSError) -> str:
+    """An OSError as one phrase: the fault in words when it is one of ``FAULTS``, else its strerror."""
+    return fault_of(exc.errno, str(exc.strerror or "")) or str(exc.strerror or exc)
+
+
 @contextmanager
-def staged(out_dir, prefix: str = ".aerotri-staging-", own: Iterable[str] = ()):
+def staged(out_dir, prefix: str = ".aerotri-staging-", own: Iterable[str] = (),
+           owned: Callable[[str], bool] | None = None):
     """A staging folder inside ``out_dir``; when the block succeeds, every file written into it
     is moved into ``out_dir`` with ``os.replace`` (atomic per file), else nothing is moved.
 
     The moves are ``commit``'s: under the folder's lock, with the signals held; files of ``out_dir``
     whose names are in ``own`` but were not staged are removed with them.
 
-    Yields (staging folder, list of moved paths — filled on success).
+    :param owned: the names of this kind of output (``name → bool``): files of ``out_dir`` that it
+        claims and that this run did not write are removed too (an earlier result's leftovers), in
+        the same locked step; and the sidecars (``SIDECARS``: ``.aux.xml``, ``.ovr``) of every file
+        written or removed. None: only ``own``'s names are removed.
+
+    Yields (staging folder, list of moved paths — filled on success; removed files are not in it).
+    A failure of the moves is named (``FAULTS``: disk full, quota, file size limit, permission);
+    the staging folder is removed on every path out.
     """
     out = Path(out_dir)
     try:
@@ -49,25 +85,48 @@ def staged(out_dir, prefix: str = ".aerotri-staging-", own: Iterable[str] = ()):
         remove_stale_staging(out, prefix)
         stage = Path(tempfile.mkdtemp(prefix=f"{prefix}{_owner()}-", dir=out))
     except OSError as exc:
-        raise AerotriError(f"output folder {out} cannot be written: {exc.strerror or exc}") from None
+        raise AerotriError(f"output folder {out} cannot be written: {describe_os_error(exc)}") from None
     moved: list[Path] = []
     try:
         yield stage, moved
-        moved += commit(stage, out, own)
+        moved += commit(stage, out, own, owned)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def commit(stage, out_dir, own: Iterable[str] = ()) -> list[Path]:
+def stale_outputs(out_dir, written: Iterable[str], owned: Callable[[str], bool]) -> list[str]:
+    """Names of files in ``out_dir`` that ``owned`` claims and that are not in ``written``, with
+    their sidecars (staging folders and hidden files are never claimed)."""
+    keep = set(written)
+    try:
+        entries = [p for p in Path(out_dir).iterdir() if p.is_file() and not p.name.startswith(".")]
+    except OSError:
+        return []
+    stale = [p.name for p in entries if p.name not in keep and owned(p.name)]
+    return stale + [n + s for n in stale for s in SIDECARS]
+
+
+def remove_files(out_dir, names: Iterable[str]) -> None:
+    """Remove these files of ``out_dir`` where they exist (a file already gone is no error)."""
+    for name in names:
+        try:
+            os.unlink(Path(out_dir) / name)
+        except FileNotFoundError:
+            pass
+
+
+def commit(stage, out_dir, own: Iterable[str] = (), owned: Callable[[str], bool] | None = None) -> list[Path]:
     """Move every file of the folder ``stage`` into ``out_dir`` (``os.replace``, mode 0644) and
     remove the files of ``out_dir`` named in ``own`` that ``stage`` does not have — one step
-    under ``out_dir``'s exclusive lock (``folder_lock``) with SIGTERM, SIGHUP, SIGINT held.
-    Returns the paths moved into place, in name order."""
+    under ``out_dir``'s exclusive lock (``folder_lock``) with SIGTERM, SIGHUP, SIGINT held. With
+    ``owned`` (``staged``'s), also the files it claims that were not staged and the sidecars of
+    every file written or removed. Returns the paths moved into place, in name order."""
     stage, out = Path(stage), Path(out_dir)
     moved: list[Path] = []
     try:
         with folder_lock(out), _signals_held():  # one writer at a time; a SIGTERM waits until all is in place
             names = sorted(p.name for p in stage.iterdir())
+            stale = stale_outputs(out, names, owned) if owned is not None else []
             for name in names:
                 os.chmod(stage / name, 0o644)
                 os.replace(stage / name, out / name)
@@ -76,8 +135,10 @@ def commit(stage, out_dir, own: Iterable[str] = ()) -> list[Path]:
                 old = out / name
                 if old.is_symlink() or old.is_file():
                     old.unlink()
+            if owned is not None:
+                remove_files(out, stale + [n + s for n in names for s in SIDECARS])
     except OSError as exc:
-        raise AerotriError(f"files cannot be written to {out}: {exc.strerror or exc}") from None
+        raise AerotriError(f"files cannot be written to {out}: {describe_os_error(exc)}") from None
     return moved
 
 

@@ -195,6 +195,22 @@ def run_block(w: Workload, run: Runner, args, data: Path, colmap: str | None) ->
     return entry
 
 
+def run_ortho(args, work: Path, env: dict) -> dict:
+    """bench.ortho_speed in a child process: aerotri's orthophoto of one 15 µm scan against gdalwarp."""
+    log("bench: orthophoto of a 15 µm scan against gdalwarp (bench.ortho_speed; many minutes)")
+    out = work / "ortho_speed.json"
+    cmd = [sys.executable, "-m", "bench.ortho_speed", "--out", str(out), "--work", str(work / "ortho"),
+           "--repeat", str(max(2, min(args.repeat, 3)))]
+    if args.ortho_source:
+        cmd += ["--source", args.ortho_source]
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    if r.returncode or not out.exists():
+        tail = (r.stderr or r.stdout).strip().splitlines()[-6:]
+        log("bench: ortho_speed failed:\n  " + "\n  ".join(tail))
+        return {"name": "ortho15", "kind": "ortho", "error": "\n".join(tail)}
+    return {"name": "ortho15", "kind": "ortho", **json.loads(out.read_text())}
+
+
 def run_read(run: Runner, rows: int, data: Path) -> dict:
     log(f"bench: reading an image-point file of {rows} rows")
     spec = {"csv": str(data / "read_rows.csv"), "rows": rows}
@@ -414,6 +430,14 @@ def report(results: dict) -> str:
                    "scipy/aerotri = scipy's seconds over aerotri's whole command line with the report (wall; "
                    "cpu: user + system of every thread)")
         out.append("")
+    orthos = [e for e in results["workloads"] if e["kind"] == "ortho" and "error" not in e]
+    for e in orthos:
+        from .ortho_speed import summary
+
+        out.append("Orthophoto of one 15 µm scan against gdalwarp (bench.ortho_speed; wall s, CPU s of the "
+                   "process and its threads, peak RSS)")
+        out.append(summary(e))
+        out.append("")
     reads = [e for e in results["workloads"] if e["kind"] == "read" and "error" not in e]
     for e in reads:
         out.append(f"Reading image points: {e['rows']} rows, {e['file_mib']:.1f} MiB file: {e['seconds']:.2f} s, "
@@ -482,6 +506,17 @@ def goals(results: dict) -> dict:
                                 "detail": f"{e['peak_mib']:.0f} MiB for a {e['file_mib']:.0f} MiB file "
                                           f"({e['peak_per_file']:.2f}×; tracemalloc {e['traced_per_file']:.2f}×)"}
     for e in results["workloads"]:
+        if e["kind"] == "ortho" and "error" not in e and e["best"].get("aerotri") and e["best"].get("gdalwarp_1"):
+            a, gw = e["best"]["aerotri"], e["best"]["gdalwarp_1"]
+            ratio = a["wall_s"] / gw["wall_s"]
+            err = e["interpolation"]["max_error_px"]
+            p90 = e["accuracy"]["aerotri"]["shift_p90_gsd"]
+            g["ortho_vs_gdalwarp"] = {
+                "goal": "orthophoto of one 15 000² px scan within 1.5 × gdalwarp's time (same grid, bilinear, the same "
+                        "creation options, overviews), interpolation ≤ 0.02 px, tile shifts p90 ≤ 0.5 GSD",
+                "met": bool(ratio <= 1.5 and err is not None and err <= 0.02 and p90 is not None and p90 <= 0.5),
+                "detail": f"aerotri {a['wall_s']:.1f} s, gdalwarp (1 thread) {gw['wall_s']:.1f} s: {ratio:.2f} ×; "
+                          f"interpolation {err:.4f} px; p90 {p90} GSD"}
         if e["kind"] == "dem" and "error" not in e:
             d = e["phases"]["dem"]
             g["dem_memory"] = {"goal": "the DEM of a 15 000 × 15 000 px model at twice the scan's ground pixel with "
@@ -556,9 +591,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
     ap.add_argument("--big", action="store_true", help="also the 100 × 100 block (10 000 photos; many minutes)")
     ap.add_argument("--no-read", action="store_true", help="leave out the reading benchmark (2 M image rows)")
+    ap.add_argument("--no-ortho", action="store_true",
+                    help="leave out the orthophoto of a 15 µm scan against gdalwarp (bench.ortho_speed)")
+    ap.add_argument("--ortho-source", metavar="DIR",
+                    help="a rendered 15 µm block for bench.ortho_speed (default: /tmp/w/b15, else rendered)")
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
                     help="workload(s) to run: strip250 … block40x40, or strip / block, or stripN / blockAxB, "
-                         "or read, or dem, or measure (the measuring on 15 000² px scans; repeatable, "
+                         "or read, or ortho, or dem, or measure (the measuring on 15 000² px scans; repeatable, "
                          "comma-separated)")
     ap.add_argument("--dem", action="store_true", help="also the DEM of a 15 000 × 15 000 px model (bench.dem_memory; "
                                                        "about half an hour, 3 GB of scratch disk)")
@@ -583,7 +622,8 @@ def main(argv: list[str] | None = None) -> int:
     want_dem = args.dem or "dem" in only
     want_measure = "measure" in only  # the measuring at real size (bench.measure_speed): only when asked
     want_read = not args.no_read and (not only or "read" in only)
-    named = [n for n in only if n not in ("dem", "measure", "read")]
+    want_ortho = not args.no_ortho and ("ortho" in only or (not only and not args.quick))
+    named = [n for n in only if n not in ("dem", "measure", "read", "ortho")]
     todo = select(args.quick, named, big=args.big) if (named or not only) else []
     if args.openblas_coretype:  # before anything loads numpy (pycolmap does), for the description too
         os.environ["OPENBLAS_CORETYPE"] = args.openblas_coretype
@@ -614,6 +654,8 @@ def main(argv: list[str] | None = None) -> int:
             results["workloads"].append(entry)
         if want_read:
             results["workloads"].append(run_read(run, READ_ROWS["quick" if args.quick else "full"], data))
+        if want_ortho:
+            results["workloads"].append(run_ortho(args, work, env))
         if want_dem:
             results["workloads"].append(run_dem(work / "dem"))
         if want_measure:
