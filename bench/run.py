@@ -225,6 +225,18 @@ def run_measure(env: dict, data: Path) -> dict:
     return json.loads(out.read_text())
 
 
+def run_chain(env: dict, data: Path, keep: bool) -> dict:
+    """The whole chain on a 12-photo block of 15 µm scans (``bench.chain``, each stage in its own process)."""
+    out = data / "chain.json"
+    work = data / "aerotri_chain"
+    log(f"bench: the whole chain, 12 photos at 15 µm (bench.chain in {work}; about an hour, ~4 GB of disk)")
+    cmd = [sys.executable, "-m", "bench.chain", "--dir", str(work), "--out", str(out)] + (["--keep"] if keep else [])
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    if not out.exists():
+        return {"error": (r.stderr or r.stdout).strip().splitlines()[-6:]}
+    return json.loads(out.read_text())
+
+
 # ------------------------------------------------------------------------------ printout
 
 
@@ -437,6 +449,13 @@ def report(results: dict) -> str:
                  str(v.get("marks", v.get("points", "")))] for k, v in m["steps"].items()]
         out.append(table(rows, ["step", "wall s", "cpu s", "peak MiB", "marks / points"]))
         out.append("")
+    ch = results.get("chain")
+    if ch and "stages" in ch:
+        from . import chain
+
+        out.append("The whole chain: 12 film photos at 15 µm, from the scans to the mosaic (bench.chain)")
+        out.append(chain.report(ch))
+        out.append("")
     goals = results.get("goals") or {}
     if goals:
         out.append("Goals")
@@ -491,6 +510,10 @@ def goals(results: dict) -> dict:
         per = goal.get("cpu_s_per_scan", goal.get("cpu_s_per_model", goal.get("peak_mib")))
         g[f"measure_{name}"] = {"goal": f"measuring, {name}: {goal['goal']}", "met": goal["met"],
                                 "detail": f"{per}"}
+    for name, goal in ((results.get("chain") or {}).get("goals") or {}).items():
+        detail = (f"100 photos extrapolated: wall {goal['wall_s'] / 60:.1f} min, cpu {goal['cpu_s'] / 60:.1f} min"
+                  if name == "hour" else f"peak {goal['peak_mib']:.0f} MiB")
+        g[f"chain_{name}"] = {"goal": f"the whole chain: {goal['goal']}", "met": goal["met"], "detail": detail}
     fit = results.get("strip_linearity")
     if fit:
         g["strip_linear"] = {"goal": "strip pipeline time linear in the number of photos", "met": fit["linear"],
@@ -558,10 +581,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-read", action="store_true", help="leave out the reading benchmark (2 M image rows)")
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
                     help="workload(s) to run: strip250 … block40x40, or strip / block, or stripN / blockAxB, "
-                         "or read, or dem, or measure (the measuring on 15 000² px scans; repeatable, "
-                         "comma-separated)")
+                         "or read, or dem, or measure (the measuring on 15 000² px scans), or chain (the whole "
+                         "chain at 15 µm; repeatable, comma-separated)")
     ap.add_argument("--dem", action="store_true", help="also the DEM of a 15 000 × 15 000 px model (bench.dem_memory; "
                                                        "about half an hour, 3 GB of scratch disk)")
+    ap.add_argument("--chain", action=argparse.BooleanOptionalAction, default=False,
+                    help="also the whole chain on 12 film photos at 15 µm: render, fiducials, ties, solve, "
+                         "orthophotos and mosaic (bench.chain; about an hour, ~4 GB of scratch disk; "
+                         "default: not run)")
     ap.add_argument("--skip", default="", help=f"comma-separated solvers to leave out: {', '.join(SOLVERS)}")
     ap.add_argument("--repeat", type=int, default=None, help="runs of the fast solvers and the pipeline; the best "
                                                                   "is reported (default 3, quick 1)")
@@ -582,8 +609,9 @@ def main(argv: list[str] | None = None) -> int:
     only = [n for item in args.only for n in item.split(",") if n]
     want_dem = args.dem or "dem" in only
     want_measure = "measure" in only  # the measuring at real size (bench.measure_speed): only when asked
+    want_chain = args.chain or "chain" in only  # the whole chain at 15 µm (bench.chain): only when asked
     want_read = not args.no_read and (not only or "read" in only)
-    named = [n for n in only if n not in ("dem", "measure", "read")]
+    named = [n for n in only if n not in ("dem", "measure", "read", "chain")]
     todo = select(args.quick, named, big=args.big) if (named or not only) else []
     if args.openblas_coretype:  # before anything loads numpy (pycolmap does), for the description too
         os.environ["OPENBLAS_CORETYPE"] = args.openblas_coretype
@@ -618,6 +646,8 @@ def main(argv: list[str] | None = None) -> int:
             results["workloads"].append(run_dem(work / "dem"))
         if want_measure:
             results["measure"] = run_measure(env, data if args.keep else Path(tempfile.gettempdir()))
+        if want_chain:
+            results["chain"] = run_chain(env, data, bool(args.keep))
     finally:
         shutil.rmtree(work / "data" if not args.keep else work / "_none", ignore_errors=True)
         shutil.rmtree(work, ignore_errors=True)
