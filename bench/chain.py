@@ -1,6 +1,10 @@
 """``python -m bench.chain [--dir DIR] [--stages …] [--keep] [--out FILE]``: the whole chain at real
 size (issue 26 item 4): a block of 12 film photos (2 strips of 6, 8 fiducial marks, 60 m relief)
 scanned at 15 µm (15 333² px, 235 Mpx a scan), from the scans to the mosaic, as a user runs it.
+``--photos N`` (per strip) and ``--strips`` make the block smaller or larger, ``--scan-resolution-um``
+coarser for a smoke run; ``--stages ortho --previous FILE`` re-runs one stage on a kept render
+(``--keep``) and keeps the other stages' figures; ``--ortho-timeout-s`` stops the orthophotos on a
+machine too busy to finish them (the photos finished are extrapolated, stated as a lower bound).
 Not a test; ``python -m bench.run --chain`` runs it too and keeps its figures in
 ``bench/results.json`` (about an hour on this machine: not part of the default run).
 
@@ -57,7 +61,7 @@ TARGET_STRIPS, TARGET_PER_STRIP = 5, 20
 RENDER = """
 from aerotri_core.simulation.render import RenderOptions, simulate_rendered
 from aerotri_core.simulation.simulate import SimOptions
-simulate_rendered(SimOptions(n_photos=6, n_strips=2, noise_um=2.0, relief_m=60.0, seed=26),
+simulate_rendered(SimOptions(n_photos={per_strip}, n_strips={strips}, noise_um=2.0, relief_m=60.0, seed=26),
                   RenderOptions(scan_resolution_um={res}, scan_orientations=("0", "90m"),
                                 ortho_gsd_m={gsd}), {out!r})
 """
@@ -67,9 +71,10 @@ def log(msg: str) -> None:
     print(f"chain: {msg}", file=sys.stderr, flush=True)
 
 
-def child(cmd: list[str], cwd: Path, env: dict, stamp_lines: bool = False) -> dict:
+def child(cmd: list[str], cwd: Path, env: dict, stamp_lines: bool = False, timeout_s: float | None = None) -> dict:
     """Run ``cmd``; its wall and CPU seconds and peak RSS from ``os.wait4`` (this child alone), its
-    stdout, the tail of its stderr and, with ``stamp_lines``, each stderr line with its time."""
+    stdout, the tail of its stderr and, with ``stamp_lines``, each stderr line with its time. After
+    ``timeout_s`` the child is terminated (``timed_out``; its figures are those up to then)."""
     t0 = time.perf_counter()
     err_lines: list[tuple[float, str]] = []
     with open(cwd / ".chain_stdout", "w+", encoding="utf-8") as out_f:
@@ -82,7 +87,13 @@ def child(cmd: list[str], cwd: Path, env: dict, stamp_lines: bool = False) -> di
 
         reader = threading.Thread(target=pump, daemon=True)
         reader.start()
+        timer = threading.Timer(timeout_s, proc.terminate) if timeout_s else None
+        if timer is not None:
+            timer.start()
         _, status, usage = os.wait4(proc.pid, 0)
+        timed_out = timer is not None and timer.finished.is_set()  # set before cancel(): it fired
+        if timer is not None:
+            timer.cancel()
         wall = time.perf_counter() - t0
         proc.returncode = os.waitstatus_to_exitcode(status)
         reader.join()
@@ -93,7 +104,7 @@ def child(cmd: list[str], cwd: Path, env: dict, stamp_lines: bool = False) -> di
            "wall_s": round(wall, 2), "cpu_s": round(usage.ru_utime + usage.ru_stime, 2),
            "user_s": round(usage.ru_utime, 2), "system_s": round(usage.ru_stime, 2),
            "peak_mib": round(usage.ru_maxrss / 1024.0, 1), "stdout": stdout.strip().splitlines()[-8:],
-           "stderr_tail": [ln for _, ln in err_lines if not ln.startswith("[")][-12:]}
+           "stderr_tail": [ln for _, ln in err_lines if not ln.startswith("[")][-12:], "timed_out": timed_out}
     if stamp_lines:
         res["stderr_stamped"] = err_lines
     return res
@@ -118,15 +129,26 @@ def keep_control_rows(work: Path) -> dict:
 
 def ortho_split(stamped: list[tuple[float, str]], wall_s: float) -> dict:
     """The ortho stage's time split from its progress lines: start-up (until the first photo), the
-    photos' orthophotos, and the mosaic (mosaic, seamlines, gains and the rest until the exit)."""
-    first_photo = next((t for t, ln in stamped if "orthophoto of" in ln), None)
+    photos' orthophotos (each from its first line to the next photo's), and the mosaic (mosaic,
+    seamlines, gains and the rest until the exit). A stage stopped before the mosaic gives the
+    photos finished (``photo_s``) and no ``mosaic_s``."""
+    starts: list[tuple[float, str]] = []
+    for t, ln in stamped:
+        if "orthophoto of" in ln:
+            photo = ln.rsplit(" ", 1)[-1]
+            if not starts or starts[-1][1] != photo:
+                starts.append((t, photo))
     first_mosaic = next((t for t, ln in stamped if ln.endswith("] mosaic") or ln.endswith("] gains")
                          or ln.endswith("] seamlines")), None)
-    if first_photo is None or first_mosaic is None or first_mosaic < first_photo:
+    if not starts or (first_mosaic is not None and first_mosaic < starts[0][0]):
         return {}
-    photos = sorted({ln.rsplit(" ", 1)[-1] for _, ln in stamped if "orthophoto of" in ln})
-    return {"startup_s": round(first_photo, 2), "photos_s": round(first_mosaic - first_photo, 2),
-            "mosaic_s": round(wall_s - first_mosaic, 2), "photos": len(photos)}
+    ends = [t for t, _ in starts[1:]] + ([first_mosaic] if first_mosaic is not None else [])
+    out = {"startup_s": round(starts[0][0], 2), "photo_s": [round(e - t, 2) for (t, _), e in zip(starts, ends)]}
+    if first_mosaic is None:
+        return out
+    out.update(photos_s=round(first_mosaic - starts[0][0], 2), mosaic_s=round(wall_s - first_mosaic, 2),
+               photos=len(starts))
+    return out
 
 
 def block_area_m2(strips: int, per_strip: int, footprint_m: float, overlap: float, sidelap: float) -> float:
@@ -162,7 +184,17 @@ def extrapolate(stages: dict, photos: int, models: int, cross_models: int, strip
     st["ties"] = stages["ties"][key] / models * models100
     st["solve"] = stages["solve"][key] * k
     split = stages["ortho"].get("split") or {}
-    if key == "wall_s" and split:
+    partial = bool(stages["ortho"].get("timed_out"))
+    if "mosaic_s" not in split and not partial:
+        split = {}
+    if partial:  # stopped before its end: the photos finished, linear in the photos; no mosaic
+        per_photo = sum(split.get("photo_s") or [math.nan]) / max(len(split.get("photo_s") or []), 1)
+        st["ortho"] = (split.get("startup_s", 0.0) + per_photo * n100) if key == "wall_s" else \
+            stages["ortho"][key] / stages["ortho"]["wall_s"] * per_photo * n100
+        out["ortho_model"] = (f"stopped after {len(split.get('photo_s') or [])} orthophotos: those linear in the "
+                              "photos, the mosaic NOT included (a lower bound)")
+        out["lower_bound"] = True
+    elif key == "wall_s" and split:
         st["ortho"] = (split["startup_s"] + split["photos_s"]) * k + split["mosaic_s"] * area_ratio
         out["ortho_model"] = "orthophotos linear in the photos, the mosaic by area"
     else:
@@ -243,7 +275,9 @@ def block_geometry(work: Path) -> dict:
             "footprint_m": round(0.23 * scale, 1), "overlap": 0.60, "sidelap": 0.25}
 
 
-def run_chain(work: Path, stages: list[str], keep: bool, previous: dict | None = None) -> dict:
+def run_chain(work: Path, stages: list[str], keep: bool, previous: dict | None = None,
+              scan_um: float = SCAN_UM, strips: int = 2, per_strip: int = 6,
+              ortho_timeout_s: float | None = None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(ROOT), PROJ_DATA=os.environ.get("PROJ_DATA", "/usr/share/proj"),
                PYTHONDONTWRITEBYTECODE="1")
     py = [sys.executable, "-m", "aerotri_core"]
@@ -260,8 +294,9 @@ def run_chain(work: Path, stages: list[str], keep: bool, previous: dict | None =
                 continue
             shutil.rmtree(work, ignore_errors=True)
             work.mkdir(parents=True)
-            gsd = SCAN_UM * 1e-3 * 10.0  # the scan's ground pixel at 1:10 000, m
-            r = child([sys.executable, "-c", RENDER.format(res=SCAN_UM, gsd=gsd, out=str(work))], ROOT, env)
+            gsd = scan_um * 1e-3 * 10.0  # the scan's ground pixel at 1:10 000, m
+            r = child([sys.executable, "-c", RENDER.format(res=scan_um, gsd=gsd, out=str(work), strips=strips,
+                                                              per_strip=per_strip)], ROOT, env)
             if r["exit_code"] == 0:
                 r.update(keep_control_rows(work))
                 (work / "render_done").write_text("", encoding="utf-8")
@@ -274,7 +309,8 @@ def run_chain(work: Path, stages: list[str], keep: bool, previous: dict | None =
         else:
             shutil.rmtree(work / "ortho", ignore_errors=True)
             r = child(py + ["ortho", str(proj), "--solution", str(work / "run"), "--out", str(work / "ortho"),
-                            "--dem", str(work / "dem.tif"), "--mosaic"], work, env, stamp_lines=True)
+                            "--dem", str(work / "dem.tif"), "--mosaic"], work, env, stamp_lines=True,
+                      timeout_s=ortho_timeout_s)
             stamped = r.pop("stderr_stamped")
             r["stderr_tail"] = [ln for _, ln in stamped if not ln.startswith("[")][-6:]
             r["split"] = ortho_split(stamped, r["wall_s"])
@@ -286,7 +322,7 @@ def run_chain(work: Path, stages: list[str], keep: bool, previous: dict | None =
         figures["stages"][stage] = r
         (work / "chain_figures.json").write_text(json.dumps(figures, indent=1) + "\n", encoding="utf-8")
         log(f"{stage}: wall {r['wall_s']} s, cpu {r['cpu_s']} s, peak {r['peak_mib']} MiB, exit {r['exit_code']}")
-        if r["exit_code"] != 0:
+        if r["exit_code"] != 0 and not r.get("timed_out"):
             log(f"{stage} failed:\n  " + "\n  ".join(r["stderr_tail"]))
             figures["error"] = f"{stage}: exit {r['exit_code']}"
             return figures
@@ -331,13 +367,17 @@ def summarise(work: Path, figures: dict, env: dict) -> None:
     w100, c100 = figures["extrapolation_100"]["wall"]["total_s"], figures["extrapolation_100"]["cpu"]["total_s"]
     figures["goals"] = {
         "hour": {"goal": "100 photos from the scans to the mosaic in ≤ 1 hour", "wall_s": w100, "cpu_s": c100,
-                 "met": w100 <= GOALS["hour_s"], "met_cpu": c100 <= GOALS["hour_s"]},
+                 "met": w100 <= GOALS["hour_s"], "met_cpu": c100 <= GOALS["hour_s"],
+                 "lower_bound": bool(figures["extrapolation_100"]["wall"].get("lower_bound"))},
         "memory": {"goal": "peak memory ≤ 4 GiB", "peak_mib": peak, "met": peak <= GOALS["peak_mib"],
                    "note": "the stages read by windows and process in blocks: the peak is taken as independent "
                            "of the number of photos"}}
     acc: dict = {"fiducials": accuracy_fiducials(work), "solve": accuracy_solve(work)}
-    log("judging the mosaic against the truth orthophoto (sparse tiles) …")
-    acc["mosaic"] = accuracy_mosaic(work, env, geo["footprint_m"])
+    if st["ortho"].get("timed_out") or not (work / "ortho" / "mosaic.tif").is_file():
+        acc["mosaic"] = {"error": "no mosaic: the ortho stage was stopped before its end"}
+    else:
+        log("judging the mosaic against the truth orthophoto (sparse tiles) …")
+        acc["mosaic"] = accuracy_mosaic(work, env, geo["footprint_m"])
     figures["accuracy"] = acc
 
 
@@ -428,6 +468,12 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated stages to run, of {', '.join(STAGES)} (the others' figures are taken "
                          "from --previous)")
     ap.add_argument("--previous", help="a figures file of an earlier run whose other stages are kept")
+    ap.add_argument("--scan-resolution-um", type=float, default=SCAN_UM,
+                    help="scan pixel on the film (default 15: the benchmark; coarser for a smoke run)")
+    ap.add_argument("--strips", type=int, default=2, help="strips of the block (default 2)")
+    ap.add_argument("--photos", type=int, default=6, help="photos per strip (default 6: 12 photos)")
+    ap.add_argument("--ortho-timeout-s", type=float, help="stop the ortho stage after so many seconds (the photos "
+                                                            "finished are extrapolated, the mosaic is not)")
     ap.add_argument("--keep", action="store_true", help="keep DIR (the render) for a later run")
     ap.add_argument("--out", help="write the figures (JSON) here too")
     args = ap.parse_args(argv)
@@ -436,7 +482,8 @@ def main(argv: list[str] | None = None) -> int:
     if bad:
         ap.error(f"--stages: unknown {', '.join(sorted(bad))}")
     previous = json.loads(Path(args.previous).read_text(encoding="utf-8")) if args.previous else None
-    figures = run_chain(Path(args.dir), stages, args.keep, previous)
+    figures = run_chain(Path(args.dir), stages, args.keep, previous, args.scan_resolution_um, args.strips,
+                        args.photos, args.ortho_timeout_s)
     figures["commit"] = _commit()
     figures["command"] = "python -m bench.chain " + " ".join(argv if argv is not None else sys.argv[1:])
     text = json.dumps(figures, indent=1)

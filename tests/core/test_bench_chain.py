@@ -50,8 +50,19 @@ def test_cpu_extrapolation_splits_the_ortho_stage_as_its_wall_time():
 def test_ortho_split_from_the_progress_lines():
     stamped = [(0.5, "reading"), (2.0, "[  1.0 %] orthophoto of 1001"), (5.0, "[ 50.0 %] orthophoto of 1002"),
                (9.0, "[ 80.0 %] mosaic"), (11.0, "[ 99.0 %] seamlines"), (11.5, "ortho: GSD 0.15 m")]
-    assert ortho_split(stamped, 12.0) == {"startup_s": 2.0, "photos_s": 7.0, "mosaic_s": 3.0, "photos": 2}
-    assert ortho_split([(1.0, "[ 10.0 %] orthophoto of 1001")], 3.0) == {}  # no mosaic: no split
+    assert ortho_split(stamped, 12.0) == {"startup_s": 2.0, "photo_s": [3.0, 4.0], "photos_s": 7.0,
+                                          "mosaic_s": 3.0, "photos": 2}
+    # stopped before the mosaic: the photos finished only (the last one, unfinished, is not counted)
+    assert ortho_split(stamped[:3], 6.0) == {"startup_s": 2.0, "photo_s": [3.0]}
+
+
+def test_a_stopped_ortho_stage_extrapolates_its_finished_photos_and_says_it_is_a_lower_bound():
+    st = stages(split=False)
+    st["ortho"].update(timed_out=True, split={"startup_s": 2.0, "photo_s": [3.0, 5.0]})
+    ex = extrapolate(st, 12, 16, 6, 2, 6, 2300.0, 0.6, 0.25, key="wall_s")
+    assert ex["lower_bound"] and ex["stages"]["ortho"] == pytest.approx(2.0 + 4.0 * 100)
+    cpu = extrapolate(st, 12, 16, 6, 2, 6, 2300.0, 0.6, 0.25, key="cpu_s")
+    assert cpu["stages"]["ortho"] == pytest.approx(36.0 / 18.0 * 4.0 * 100)  # the stage's CPU per wall second
 
 
 def test_tie_models_from_the_summary_line(tmp_path):
