@@ -252,9 +252,10 @@ print(json.dumps({{"tiles": int(len(s)), "shift_p50_gsd": round(float(np.median(
 """
 
 
-def accuracy_mosaic(work: Path, env: dict, footprint_m: float) -> dict:
-    code = JUDGE.format(tests=str(ROOT / "tests" / "core"), work=str(work), footprint=footprint_m, cell=60.0,
-                        every=4)
+def accuracy_mosaic(work: Path, env: dict, footprint_m: float, gsd_m: float) -> dict:
+    """The judge of tests/core/test_ortho.py on one cell in 4 × 4 of the interior (a cell: 5 × 5 tiles)."""
+    code = JUDGE.format(tests=str(ROOT / "tests" / "core"), work=str(work), footprint=footprint_m,
+                        cell=5 * 48 * gsd_m, every=4)
     r = child([sys.executable, "-c", code], ROOT, env)
     if r["exit_code"] != 0 or not r["stdout"]:
         return {"error": r["stderr_tail"]}
@@ -377,7 +378,7 @@ def summarise(work: Path, figures: dict, env: dict) -> None:
         acc["mosaic"] = {"error": "no mosaic: the ortho stage was stopped before its end"}
     else:
         log("judging the mosaic against the truth orthophoto (sparse tiles) …")
-        acc["mosaic"] = accuracy_mosaic(work, env, geo["footprint_m"])
+        acc["mosaic"] = accuracy_mosaic(work, env, geo["footprint_m"], float(st["ortho"].get("gsd_m") or 0.15))
     figures["accuracy"] = acc
 
 
