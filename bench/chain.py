@@ -96,6 +96,7 @@ def child(cmd: list[str], cwd: Path, env: dict, stamp_lines: bool = False, timeo
             timer.cancel()
         wall = time.perf_counter() - t0
         proc.returncode = os.waitstatus_to_exitcode(status)
+        timed_out = timed_out or (timeout_s is not None and proc.returncode in (-15, 143))  # by hand too
         reader.join()
         out_f.seek(0)
         stdout = out_f.read()
