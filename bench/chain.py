@@ -424,10 +424,14 @@ def report(f: dict) -> str:
         lines.append(f"| {s} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_mib']:.0f} | {pu} | "
                      f"{' '.join(str(x) for x in r['load_average_end'])} |")
     if "total_12" in f:
-        lines.append(f"| **12 photos** | {f['total_12']['wall_s']:.1f} | {f['total_12']['cpu_s']:.1f} | "
+        lines.append(f"| **{f['block']['photos']} photos** | {f['total_12']['wall_s']:.1f} | {f['total_12']['cpu_s']:.1f} | "
                      f"{f['goals']['memory']['peak_mib']:.0f} | | |")
     sp = (st.get("ortho") or {}).get("split")
-    if sp:
+    if sp and st["ortho"].get("timed_out"):
+        lines.append(f"\northo stopped after {st['ortho']['wall_s']:.0f} s: start-up {sp['startup_s']} s, orthophotos "
+                     f"finished {', '.join(f'{x:.0f}' for x in sp['photo_s'])} s wall, the mosaic not finished "
+                     "(not counted)")
+    elif sp:
         lines.append(f"\northo split (progress lines): start-up {sp['startup_s']} s, {sp['photos']} orthophotos "
                      f"{sp['photos_s']} s, mosaic (+ seamlines) {sp['mosaic_s']} s; mosaic grid "
                      f"{st['ortho'].get('mosaic_grid')}, GSD {st['ortho'].get('gsd_m')} m")
