@@ -424,7 +424,8 @@ def report(f: dict) -> str:
         lines.append(f"| {s} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_mib']:.0f} | {pu} | "
                      f"{' '.join(str(x) for x in r['load_average_end'])} |")
     if "total_12" in f:
-        lines.append(f"| **{f['block']['photos']} photos** | {f['total_12']['wall_s']:.1f} | {f['total_12']['cpu_s']:.1f} | "
+        tot = f["total_12"]
+        lines.append(f"| **{f['block']['photos']} photos** | {tot['wall_s']:.1f} | {tot['cpu_s']:.1f} | "
                      f"{f['goals']['memory']['peak_mib']:.0f} | | |")
     sp = (st.get("ortho") or {}).get("split")
     if sp and st["ortho"].get("timed_out"):
