@@ -1,12 +1,12 @@
 """``python -m bench.chain [--dir DIR] [--stages …] [--keep] [--out FILE]``: the whole chain at real
 size (issue 26 item 4): a block of 12 film photos (2 strips of 6, 8 fiducial marks, 60 m relief)
-scanned at 15 µm (15 333² px, 235 Mpx a scan), from the scans to the mosaic, as a user runs it.
+scanned at 15 µm (16 000² px, 256 Mpx a scan), from the scans to the mosaic, as a user runs it.
 ``--photos N`` (per strip) and ``--strips`` make the block smaller or larger, ``--scan-resolution-um``
 coarser for a smoke run; ``--stages ortho --previous FILE`` re-runs one stage on a kept render
 (``--keep``) and keeps the other stages' figures; ``--ortho-timeout-s`` stops the orthophotos on a
 machine too busy to finish them (the photos finished are extrapolated, stated as a lower bound).
 Not a test; ``python -m bench.run --chain`` runs it too and keeps its figures in
-``bench/results.json`` (about an hour on this machine: not part of the default run).
+``bench/results.json`` (one to two hours on this machine: not part of the default run).
 
 Stages, each the user's command line in a child process of its own (``python -m aerotri_core …``):
 

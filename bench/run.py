@@ -229,7 +229,7 @@ def run_chain(env: dict, data: Path, keep: bool) -> dict:
     """The whole chain on a 12-photo block of 15 µm scans (``bench.chain``, each stage in its own process)."""
     out = data / "chain.json"
     work = data / "aerotri_chain"
-    log(f"bench: the whole chain, 12 photos at 15 µm (bench.chain in {work}; about an hour, ~4 GB of disk)")
+    log(f"bench: the whole chain, 12 photos at 15 µm (bench.chain in {work}; one to two hours, ~4 GB of disk)")
     cmd = [sys.executable, "-m", "bench.chain", "--dir", str(work), "--out", str(out)] + (["--keep"] if keep else [])
     r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     if not out.exists():
@@ -587,7 +587,7 @@ def main(argv: list[str] | None = None) -> int:
                                                        "about half an hour, 3 GB of scratch disk)")
     ap.add_argument("--chain", action=argparse.BooleanOptionalAction, default=False,
                     help="also the whole chain on 12 film photos at 15 µm: render, fiducials, ties, solve, "
-                         "orthophotos and mosaic (bench.chain; about an hour, ~4 GB of scratch disk; "
+                         "orthophotos and mosaic (bench.chain; one to two hours, ~4 GB of scratch disk; "
                          "default: not run)")
     ap.add_argument("--skip", default="", help=f"comma-separated solvers to leave out: {', '.join(SOLVERS)}")
     ap.add_argument("--repeat", type=int, default=None, help="runs of the fast solvers and the pipeline; the best "
