@@ -29,7 +29,7 @@ from __future__ import annotations
 
 __all__ = [
     "FiducialRequest", "FiducialResult", "MarkResult", "MarkTemplate", "PhotoFiducials", "measure_fiducials",
-    "TemplateClick", "template_click", "learn_from_click",
+    "check_fiducial_fits", "TemplateClick", "template_click", "learn_from_click",
     "TieRequest", "TieResult", "TiePoint", "TieGap", "match_tie_points",
     "PredictRequest", "PredictResult", "Prediction", "predict_point", "refine_on",
     "Template", "builtin_template", "draw_shape", "template_from_image", "template_from_scan",
@@ -40,7 +40,7 @@ __all__ = [
 # block (the command line's parser reads ``templates``) does not load the matching (scipy.signal…)
 _WHERE = {
     "fiducials": ["FiducialRequest", "FiducialResult", "MarkResult", "MarkTemplate", "PhotoFiducials",
-                  "measure_fiducials", "learn_from_click"],
+                  "measure_fiducials", "learn_from_click", "check_fiducial_fits"],
     "learn": ["TemplateClick", "template_click"],
     "predict": ["Prediction", "PredictRequest", "PredictResult", "predict_point", "refine_on"],
     "scans": ["MemoryScan", "MemoryScans", "ProjectScans", "ScanSource"],

@@ -96,6 +96,10 @@ class FiducialRequest:
     :param scans: where the scans come from (None: the project's ``[photos] images``).
     :param out_table: where to write the fiducial table; None: the project's
         ``[measurements] fiducial_marks``; ``write=False`` writes nothing.
+    :param check_interior: the interior orientation's gate (``[adjustment] interior_tolerance_um``,
+        as ``run``'s): a photo whose marks do not fit is an error and nothing is written. False
+        (the comparator): the marks are returned whatever their fit, flagged, for a person to
+        re-click; ``check_fiducial_fits`` applies the gate before the table is written.
     """
 
     project: str | Path
@@ -118,6 +122,7 @@ class FiducialRequest:
     progress: Callable[[float, str], None] | None = None
     cancel: Callable[[], bool] | None = None
     max_array_mb: float = MAX_ARRAY_MB
+    check_interior: bool = True
 
 
 @dataclass
@@ -592,7 +597,8 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
             req.progress(k / max(len(st.photos), 1), f"fiducials: photo {photo}")
         cname = st.project.photo_camera[photo]
         results.append(_measure_photo(photo, req, st, looks[cname], cameras.setdefault(cname, _Camera()), previous))
-    interior_gate(_fits(st, results), st.project.interior_tolerance_um)
+    if req.check_interior or req.write:  # never a table written past the gate
+        interior_gate(_fits(st, results), st.project.interior_tolerance_um)
     result = FiducialResult(results, None, st.backend.name, templates=templates)
     for pf in results:
         for m in pf.marks:
@@ -610,11 +616,23 @@ def measure_fiducials(request: FiducialRequest) -> FiducialResult:
 
 def _fits(st: _Settings, results: list[PhotoFiducials]):
     """Per photo what the interior gate judges: its fit, the marks' scan px and calibrated mm, the scan."""
+    return _fits_of(st.project, results, isinstance(st.source, ProjectScans))
+
+
+def _fits_of(project: ScanProject, results: list[PhotoFiducials], named_scans: bool = True):
     for pf in results:
-        cam = st.project.camera_of(pf.photo)
-        name = st.project.image_path(pf.photo).name if isinstance(st.source, ProjectScans) else f"scan {pf.photo}"
+        cam = project.camera_of(pf.photo)
+        name = project.image_path(pf.photo).name if named_scans else f"scan {pf.photo}"
         yield (pf.interior, np.array([[m.x_px, m.y_px] for m in pf.marks]),
                np.array([cam.fiducials_mm[m.mark] for m in pf.marks]), name)
+
+
+def check_fiducial_fits(result: FiducialResult, project: str | Path | ScanProject) -> None:
+    """The interior orientation's gate on marks measured with ``check_interior=False`` (the
+    comparator's *Accept*): every photo's fit within ``[adjustment] interior_tolerance_um``, else
+    one ``InputError`` naming the photos and marks (write nothing then)."""
+    scans = project if isinstance(project, ScanProject) else read_scan_project(project)
+    interior_gate(_fits_of(scans, result.photos), scans.interior_tolerance_um)
 
 
 def write_fiducial_table(result: FiducialResult, path, keep_other_photos: bool = True) -> Path:

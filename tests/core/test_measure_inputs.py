@@ -153,6 +153,27 @@ def test_a_calibrated_fiducial_coordinate_off_stops_the_measuring(strip, tmp_pat
     assert (tmp_path / "p" / "fiducials.csv").read_text() == before
 
 
+def test_the_comparator_sees_the_marks_and_its_accept_applies_the_gate(strip, tmp_path):
+    """With ``check_interior=False`` (the comparator's detection) the marks of a photo that fails the
+    gate come back, the bad mark flagged, for a person to re-click; ``check_fiducial_fits`` (its
+    Accept) refuses them naming the photo; a table is never written past the gate."""
+    from aerotri_core.errors import InputError
+    from aerotri_core.measure import FiducialRequest, check_fiducial_fits, measure_fiducials
+
+    proj = project_copy(strip, tmp_path / "p")
+    before = (tmp_path / "p" / "fiducials.csv").read_text()
+    proj.write_text(proj.read_text().replace('"5" = [-112.996, 113.001]', '"5" = [-112.496, 113.001]'))
+    size = float(MARK[MARK.index("--mark-size-mm") + 1]) if "--mark-size-mm" in MARK else 2.0
+    res = measure_fiducials(FiducialRequest(proj, mark_size_mm=size, write=False, check_interior=False))
+    assert len(res.photos) == 4 and all(len(pf.marks) == 8 for pf in res.photos)
+    assert ("1001", "5") in {(p, m) for p, m, _ in res.flagged}
+    with pytest.raises(InputError, match=r"photo '1001'.*interior_tolerance_um = 30"):
+        check_fiducial_fits(res, proj)
+    with pytest.raises(InputError, match="no fiducial table was written"):
+        measure_fiducials(FiducialRequest(proj, mark_size_mm=size, check_interior=False))  # write=True: gated
+    assert (tmp_path / "p" / "fiducials.csv").read_text() == before
+
+
 def test_a_wrong_scan_resolution_stops_the_measuring(strip, capsys):
     """190 µm given for a 200 µm scan: the marks' spread gives 200 µm, +5.3 %, above 3 %."""
     refused(capsys, ["measure", "fiducials", str(strip / "project.toml"), *MARK, "--scan-resolution-um", "190"],

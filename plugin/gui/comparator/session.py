@@ -246,9 +246,11 @@ class ComparatorSession:
     # --- fiducials ------------------------------------------------------------------------
     def fiducial_request(self, template, mark_size_mm: float, progress=None, cancel=None):
         """The core's request for the open project (made now, on the GUI thread: never a path
-        read later by the worker). Nothing is written (``write=False``): *Accept* writes."""
+        read later by the worker). Nothing is written (``write=False``): *Accept* writes. The marks
+        come back whatever their fit (``check_interior=False``), flagged, so a person sees the one
+        to re-click; *Accept* applies the interior orientation's gate."""
         return core.measure_api().FiducialRequest(self.project_path, template=template, mark_size_mm=mark_size_mm,
-                                                  threshold_um=self.threshold_um, write=False,
+                                                  threshold_um=self.threshold_um, write=False, check_interior=False,
                                                   progress=progress, cancel=cancel)
 
     def fiducials_found(self, result) -> None:
@@ -280,6 +282,7 @@ class ComparatorSession:
         :raises AerotriError: nothing to accept, or the table cannot be written (the core's message)."""
         if self.fiducial_result is None or self.scans is None or self.scans.fiducials_path is None:
             raise core.InputError("no fiducials to accept: detect them first (a film camera's project)")
+        core.measure_api().check_fiducial_fits(self.fiducial_result, self.scans)  # run's gate: before any write
         backups = _backups([self.scans.fiducials_path])
         try:
             path = core.write_fiducial_table(self.fiducial_result, self.scans.fiducials_path)
