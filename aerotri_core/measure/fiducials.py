@@ -25,13 +25,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import Cancelled, InputError
-from ..imaging.refine import InteriorOrientation
+from ..imaging.refine import InteriorOrientation, fit_interior
 from ..project import Camera, CameraKind
 from ..project.model import MarkShape
 from ..raster import RasterReader, open_raster
@@ -629,10 +629,21 @@ def _fits_of(project: ScanProject, results: list[PhotoFiducials], named_scans: b
 
 def check_fiducial_fits(result: FiducialResult, project: str | Path | ScanProject) -> None:
     """The interior orientation's gate on marks measured with ``check_interior=False`` (the
-    comparator's *Accept*): every photo's fit within ``[adjustment] interior_tolerance_um``, else
-    one ``InputError`` naming the photos and marks (write nothing then)."""
+    comparator's *Accept*): every photo's fit — made again from its marks as they are now, a
+    person's re-clicks included — within ``[adjustment] interior_tolerance_um``, else one
+    ``InputError`` naming the photos and marks (write nothing then)."""
     scans = project if isinstance(project, ScanProject) else read_scan_project(project)
-    interior_gate(_fits_of(scans, result.photos), scans.interior_tolerance_um)
+    photos = []
+    for pf in result.photos:
+        cam = scans.camera_of(pf.photo)
+        names = [m.mark for m in pf.marks if m.mark in cam.fiducials_mm]
+        if not names:
+            continue
+        xy = np.array([[m.x_px, m.y_px] for m in pf.marks if m.mark in cam.fiducials_mm])
+        io = fit_interior(xy, np.array([cam.fiducials_mm[n] for n in names]), cam.interior_orientation, pf.photo,
+                          names)
+        photos.append(replace(pf, marks=[m for m in pf.marks if m.mark in cam.fiducials_mm], interior=io))
+    interior_gate(_fits_of(scans, photos), scans.interior_tolerance_um)
 
 
 def write_fiducial_table(result: FiducialResult, path, keep_other_photos: bool = True) -> Path:

@@ -105,6 +105,18 @@ def _result(residuals_um):
     return FiducialResult([PhotoFiducials("1001", "90m", "marks", 400.0, marks, 1.0, None)], None, "numpy")
 
 
+def _table_result(path, photo):
+    """A FiducialResult of ``photo`` with the marks of a fiducial table (they fit the camera)."""
+    import csv
+
+    from aerotri_core.measure import FiducialResult, MarkResult, PhotoFiducials
+
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = [r for r in csv.DictReader(f) if r["photo"] == photo]
+    marks = [MarkResult(r["mark"], float(r["x"]), float(r["y"]), 0.9, np.zeros(2), False) for r in rows]
+    return FiducialResult([PhotoFiducials(photo, "0", "marks", 400.0, marks, 1.0, None)], None, "numpy")
+
+
 def test_reflagging_at_another_threshold_and_the_clicked_template(project):
     s = ComparatorSession()
     s.open(project)
@@ -128,7 +140,12 @@ def test_every_write_keeps_a_backup_and_failed_writes_leave_none(project):
     s.open(project)
     folder = project.parent
     old_fid = (folder / "fiducials.csv").read_text(encoding="utf-8")
+    # marks that do not fit the camera's calibration: Accept applies run's interior gate, writes nothing
     s.fiducials_found(_result([(1, 1), (2, 2), (1, 0)]))
+    with pytest.raises(InputError, match="interior_tolerance_um"):
+        s.accept_fiducials()
+    assert (folder / "fiducials.csv").read_text(encoding="utf-8") == old_fid and not list(folder.glob("*.bak*"))
+    s.fiducials_found(_table_result(folder / "fiducials.csv", "1001"))  # the marks as measured: they fit
     written = s.accept_fiducials()  # photo 1001's rows replaced, the others' kept
     assert written.backups and written.backups[0].read_text(encoding="utf-8") == old_fid
     assert written.written == [folder / "fiducials.csv"]
