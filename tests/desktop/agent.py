@@ -13,7 +13,7 @@ import traceback
 
 import qgis.utils
 from qgis.core import QgsProject
-from qgis.PyQt.QtCore import QTimer
+from qgis.PyQt.QtCore import QCoreApplication, QTimer
 from qgis.PyQt.QtWidgets import QApplication, QWidget
 
 FOLDER = os.environ["AEROTRI_AGENT_DIR"]
@@ -133,6 +133,7 @@ def layer_node_centre(name: str) -> list[int] | None:
         return None
     index = view.layerTreeModel().node2index(nodes[0])
     view.scrollTo(index)
+    QCoreApplication.processEvents()  # the scroll and a pending relayout done before the row is read
     r = view.visualRect(index)
     p = view.viewport().mapToGlobal(r.center())
     return [p.x(), p.y()]

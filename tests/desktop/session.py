@@ -481,8 +481,12 @@ class Session:
             self.numbers["expanded_a_collapsed_group"] = group
             d.click(*self.ask(f"result = layer_node_centre({group!r})"))
             d.key("Right")  # the Layers panel is a tree: → opens the group
-        d.click(*self.ask("result = layer_node_centre('ground points')"))
-        if self.ask("result = iface.activeLayer().name() if iface.activeLayer() else None") != "ground points":
+        for _ in range(3):  # the panel may still scroll after the groups open: its row asked for again
+            d.click(*self.ask("result = layer_node_centre('ground points')"))
+            time.sleep(0.5)
+            if self.ask("result = iface.activeLayer().name() if iface.activeLayer() else None") == "ground points":
+                break
+        else:
             raise SystemExit("the click on 'ground points' in the Layers panel did not select it")
         d.key("F6")
         table = "top('QgsAttributeTableDialog')"
