@@ -374,8 +374,10 @@ def _photos_to_refine(project: Project, interior: list[InteriorOrientation]) -> 
             calibrated = np.array([cam.fiducials_mm[m] for m in marks])
             io = fit_interior(fm.xy[sel], calibrated, cam.interior_orientation, photo, marks)
             interior.append(io)
-            misfit = interior_misfit(io, fm.xy[sel], calibrated, project.options.interior_tolerance_um,
-                                     [fm.where[k] for k in sel])
+            tolerance = project.options.interior_tolerance_um
+            if project.image_path(photo) is not None:  # the comparator units are the scan's pixels
+                tolerance = scan_gate_um(io, tolerance)
+            misfit = interior_misfit(io, fm.xy[sel], calibrated, tolerance, [fm.where[k] for k in sel])
             if misfit is not None:
                 misfits.append(misfit)
                 continue
@@ -459,11 +461,23 @@ def _max_shift_um(a: np.ndarray, b: np.ndarray) -> float:
 # interior orientation as a gate; every refined number finite
 
 
+SCAN_GATE_PX = 0.3  # on a scan the gate is never tighter than this many pixels: the marks' own precision
+
+
+def scan_gate_um(io: InteriorOrientation, tolerance_um: float) -> float:
+    """The gate for marks measured on a scan (comparator units = scan pixels): ``tolerance_um``, or
+    ``SCAN_GATE_PX`` of the scan's pixel where that is larger — a mark is measured to a fraction of a
+    pixel (the measuring's bound is 0.3 px), so on a coarse scan (a 300 µm sample: 30 µm is 0.1 px)
+    a well-measured mark is no misfit; at 7–100 µm, where archives are scanned, ``tolerance_um``
+    governs. A gross error (a calibrated coordinate off by 0.5 mm, mislabelled marks) stays far above."""
+    return max(float(tolerance_um), SCAN_GATE_PX * io.unit_mm() * 1000.0)
+
+
 def interior_misfit(io: InteriorOrientation, comparator: np.ndarray, calibrated_mm: np.ndarray,
                     tolerance_um: float, where: list[str]) -> str | None:
     """None if every mark's residual is within ``tolerance_um``; else a message naming the photo and
     the marks that do not fit, with a mark-id mix-up named when swapping two marks' calibrated
-    values makes every residual fit."""
+    values makes every residual fit. (Marks measured on a scan: pass ``scan_gate_um(io, tolerance)``.)"""
     size = np.hypot(io.residual_um[:, 0], io.residual_um[:, 1])
     if size.max(initial=0.0) <= tolerance_um:
         return None

@@ -141,12 +141,12 @@ def interior_gate(fits, tolerance_um: float) -> None:
     """Every photo's fiducial fit within ``[adjustment] interior_tolerance_um`` (the gate of ``run``);
     else one error naming the photos that do not fit (nothing is written). ``fits``: per photo
     (its ``InteriorOrientation``, the marks' scan px (n, 2), their calibrated mm (n, 2), the scan's name)."""
-    from ..imaging.refine import interior_gate_message, interior_misfit
+    from ..imaging.refine import interior_gate_message, interior_misfit, scan_gate_um
 
     misfits = []
     for io, comparator, calibrated, scan_name in fits:
         where = [f"measured on {scan_name}, mark {m}" for m in io.marks]
-        msg = interior_misfit(io, comparator, calibrated, tolerance_um, where)
+        msg = interior_misfit(io, comparator, calibrated, scan_gate_um(io, tolerance_um), where)
         if msg is not None:
             misfits.append(msg)
     if misfits:
