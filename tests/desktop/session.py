@@ -481,13 +481,20 @@ class Session:
             self.numbers["expanded_a_collapsed_group"] = group
             d.click(*self.ask(f"result = layer_node_centre({group!r})"))
             d.key("Right")  # the Layers panel is a tree: → opens the group
+        def active():
+            return self.ask("result = iface.activeLayer().name() if iface.activeLayer() else None")
+
         for _ in range(3):  # the panel may still scroll after the groups open: its row asked for again
             d.click(*self.ask("result = layer_node_centre('ground points')"))
             time.sleep(0.5)
-            if self.ask("result = iface.activeLayer().name() if iface.activeLayer() else None") == "ground points":
+            if active() == "ground points":
                 break
-        else:
-            raise SystemExit("the click on 'ground points' in the Layers panel did not select it")
+        else:  # as an operator would: the results' group clicked, then ↓ to its first layer
+            d.click(*self.ask("result = layer_node_centre('Archive roll 7')"))
+            d.key("Down")
+            if active() != "ground points":
+                raise SystemExit("the click on 'ground points' in the Layers panel did not select it")
+            self.numbers["ground_points_selected_by_key"] = True
         d.key("F6")
         table = "top('QgsAttributeTableDialog')"
         d.wait_for(f"result = {table} is not None", timeout=30)
