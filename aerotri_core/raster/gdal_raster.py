@@ -590,6 +590,7 @@ class GeoTiffWriter:
                  grid: GridSpec | None = None, wkt: str = "", nodata: float | None = None,
                  alpha: bool = False, compress: str = "deflate", jpeg_quality: int = JPEG_QUALITY,
                  num_threads: int = 1, display=None, overview_resampling: str = "AVERAGE"):
+        _gdal()  # a clear error where GDAL is missing, before gdal_array's ImportError
         from osgeo import gdal_array
 
         self.path = Path(path)

@@ -172,6 +172,7 @@ def test_cli_new_from_rendered_scans_then_measure_fiducials(tmp_path):
     """The whole start of an archive's project on the command line: scans only (no table), the
     certificate's fields, a flight index of centres read to ±30 m → new → measure fiducials finds
     every mark within 0.3 px of the rendered truth."""
+    pytest.importorskip("osgeo.gdal", reason="rendering and measuring scans need GDAL (osgeo)")
     sim = tmp_path / "sim"
     proc = _run("simulate", "--out", str(sim), "--photos", "3", "--seed", "5", "--render",
                 "--scan-resolution-um", "400", "--scan-orientations", "0,90m,180", cwd=REPO)
@@ -220,6 +221,7 @@ def test_the_scans_first_sample_measured_solved_and_orthorectified(tmp_path):
     """resources/sample_scans from its scans alone: new → measure fiducials → measure ties → five
     control points (at the render's truth, as a person clicks them) → bundle → ortho. The check
     point against the survey, the marks against the render's truth."""
+    pytest.importorskip("osgeo.gdal", reason="measuring and orthorectifying scans need GDAL (osgeo)")
     from aerotri_core.measure.record import RecordRequest, record_point
 
     work = tmp_path / "roll"
