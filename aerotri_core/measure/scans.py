@@ -28,6 +28,7 @@ from ..project.document import load_document
 from ..project.reader import _Section, read_cameras, read_images, read_strips  # the project file's own section readers
 from ..project.tables import read_table
 from ..raster import RasterReader, open_scan
+from ..raster.levels import OverviewLevels
 
 
 @dataclass
@@ -216,7 +217,7 @@ def check_readable(path: Path, what: str) -> None:
             raise InputError(f"{what}: {path}: permission denied (the file cannot be read)") from None
 
 
-class MemoryScan:
+class MemoryScan(OverviewLevels):
     """A scan held in memory (bands × H × W or H × W array) with averaged overviews (2 × 2 blocks,
     as GDAL's AVERAGE), behind ``RasterReader``'s interface: for tests and benchmarks."""
 
@@ -237,22 +238,6 @@ class MemoryScan:
             self.levels.append(cur)
         self.overview_sizes = [(lv.shape[2], lv.shape[1]) for lv in self.levels[1:]]
 
-    @property
-    def n_bands(self) -> int:
-        return len(self.bands)
-
-    def level_factor(self, level: int) -> tuple[float, float]:
-        if level == 0:
-            return 1.0, 1.0
-        w, h = self.overview_sizes[level - 1]
-        return self.width / w, self.height / h
-
-    def level_for(self, factor: float) -> int:
-        best = 0
-        for i, (w, _h) in enumerate(self.overview_sizes):
-            if self.width / w <= factor * 1.0001:
-                best = i + 1
-        return best
 
     def read(self, col0: int, row0: int, w: int, h: int, level: int = 0) -> tuple[np.ndarray, np.ndarray]:
         src = self.levels[level]

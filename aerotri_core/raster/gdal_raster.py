@@ -42,6 +42,7 @@ import numpy as np
 
 from ..atomic import fault_of
 from ..errors import AerotriError, InputError
+from .levels import OverviewLevels
 
 TILE_PX = 256
 MAX_WINDOW_PX = 4096 * 4096  # a larger read is split into pieces
@@ -186,7 +187,7 @@ class GridSpec:
         return GridSpec(self.x0_m + col0 * self.gsd_m, self.y0_m - row0 * self.gsd_m, self.gsd_m, w, h)
 
 
-class RasterReader:
+class RasterReader(OverviewLevels):
     """A raster opened read-only: size, bands, georeferencing, windows of any overview level.
 
     :param path: any raster GDAL reads (TIFF, BigTIFF, JPEG, …).
@@ -227,26 +228,7 @@ class RasterReader:
         self.overview_sizes = [(first.GetOverview(i).XSize, first.GetOverview(i).YSize)
                                for i in range(first.GetOverviewCount())]
 
-    # -- metadata --------------------------------------------------------------------------
-    @property
-    def n_bands(self) -> int:
-        return len(self.bands)
-
-    def level_factor(self, level: int) -> tuple[float, float]:
-        """Full-resolution pixels per pixel of an overview level (0: full resolution)."""
-        if level == 0:
-            return 1.0, 1.0
-        w, h = self.overview_sizes[level - 1]
-        return self.width / w, self.height / h
-
-    def level_for(self, factor: float) -> int:
-        """The coarsest overview level whose pixels are no larger than ``factor`` full-resolution pixels."""
-        best = 0
-        for i, (w, _h) in enumerate(self.overview_sizes):
-            if self.width / w <= factor * 1.0001:
-                best = i + 1
-        return best
-
+    # -- metadata (n_bands, level_factor, level_for: OverviewLevels) ------------------------
     def grid(self) -> GridSpec | None:
         """The grid of a north-up georeferenced raster (None without a geotransform or when rotated)."""
         gt = self.geotransform

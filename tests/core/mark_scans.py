@@ -22,6 +22,7 @@ import numpy as np
 
 from aerotri_core.measure.templates import extent_mm, signed_distance_mm
 from aerotri_core.project.model import MarkShape
+from aerotri_core.raster.levels import OverviewLevels
 
 FRAME_DN = 18.0  # the unexposed frame
 PICTURE_DN = 120.0
@@ -140,7 +141,7 @@ def film_affine(orientation: str, resolution_um: float, size_px: int, deform=Non
 
 
 @dataclass
-class SceneScan:
+class SceneScan(OverviewLevels):
     """One scan of a scene (``RasterReader``'s interface; windows drawn when read)."""
 
     scene: Scene
@@ -163,24 +164,7 @@ class SceneScan:
         self._inv = np.linalg.inv(self.affine[:, :2])
         self.pixel_mm = 1.0 / math.sqrt(abs(np.linalg.det(self.affine[:, :2])))
 
-    # RasterReader's interface
-    @property
-    def n_bands(self) -> int:
-        return len(self.bands)
-
-    def level_factor(self, level: int) -> tuple[float, float]:
-        if level == 0:
-            return 1.0, 1.0
-        w, h = self.overview_sizes[level - 1]
-        return self.width / w, self.height / h
-
-    def level_for(self, factor: float) -> int:
-        best = 0
-        for i, (w, _h) in enumerate(self.overview_sizes):
-            if self.width / w <= factor * 1.0001:
-                best = i + 1
-        return best
-
+    # RasterReader's interface: levels from OverviewLevels, windows drawn by read
     def truth_px(self, mark: str) -> np.ndarray:
         return self.affine[:, :2] @ self.scene.marks_mm[mark] + self.affine[:, 2]
 
