@@ -67,7 +67,8 @@ def crs_text(crs: QgsCoordinateReferenceSystem) -> str:
     return crs.toWkt(QgsCoordinateReferenceSystem.WKT2_2019)
 
 
-def _spin(low: float, high: float, value: float, decimals: int, suffix: str = "") -> QDoubleSpinBox:
+def spin_box(low: float, high: float, value: float, decimals: int, suffix: str = "") -> QDoubleSpinBox:
+    """A number field of that range, decimals and unit."""
     box = QDoubleSpinBox()
     box.setRange(low, high)
     box.setDecimals(decimals)
@@ -92,10 +93,12 @@ def _numbers(text: str, what: str, count: int | None = None) -> list[float] | No
     return values
 
 
-def _file_widget(filter_: str, mode=QgsFileWidget.GetFile) -> QgsFileWidget:
+def file_widget(filter_: str | None = None, mode=QgsFileWidget.GetFile, context: str = CONTEXT) -> QgsFileWidget:
+    """A file (or folder) field; ``filter_`` marked for translation in ``context`` (the caller's form)."""
     widget = QgsFileWidget()
     widget.setStorageMode(mode)
-    widget.setFilter(tr(filter_))
+    if filter_:
+        widget.setFilter(QCoreApplication.translate(context, filter_))
     return widget
 
 
@@ -124,7 +127,7 @@ class AssembleWidget(QTabWidget):
         self.method = QComboBox()
         for method in METHODS:
             self.method.addItem(tr(method), method)
-        self.save_path = _file_widget(QT_TRANSLATE_NOOP(CONTEXT, "aerotri project (*.toml)"), QgsFileWidget.SaveFile)
+        self.save_path = file_widget(QT_TRANSLATE_NOOP(CONTEXT, "aerotri project (*.toml)"), QgsFileWidget.SaveFile)
         self.save_path.setDefaultRoot(str(Path.home()))
         form.addRow(tr("Name"), self.name)
         form.addRow(tr("CRS of control and outputs"), self.crs)
@@ -137,9 +140,9 @@ class AssembleWidget(QTabWidget):
     def _camera_tab(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
-        self.focal = _spin(1.0, 2000.0, 152.0, 4, "mm")
-        self.ppx = _spin(-50.0, 50.0, 0.0, 4, "mm")
-        self.ppy = _spin(-50.0, 50.0, 0.0, 4, "mm")
+        self.focal = spin_box(1.0, 2000.0, 152.0, 4, "mm")
+        self.ppx = spin_box(-50.0, 50.0, 0.0, 4, "mm")
+        self.ppy = spin_box(-50.0, 50.0, 0.0, 4, "mm")
         pp = QHBoxLayout()
         pp.addWidget(QLabel(tr("x")))
         pp.addWidget(self.ppx)
@@ -151,7 +154,7 @@ class AssembleWidget(QTabWidget):
         self.kind_pages = QStackedWidget()
         film = QWidget()
         film_form = QFormLayout(film)
-        self.fiducials_mm = _file_widget(CSV_FILTER)
+        self.fiducials_mm = file_widget(CSV_FILTER)
         self.interior = QComboBox()
         for model in IO_MODELS:
             self.interior.addItem(tr(model), model)
@@ -159,7 +162,7 @@ class AssembleWidget(QTabWidget):
         film_form.addRow(tr("Interior orientation"), self.interior)
         digital = QWidget()
         digital_form = QFormLayout(digital)
-        self.pixel_size = _spin(0.0001, 1.0, 0.006, 6, "mm")
+        self.pixel_size = spin_box(0.0001, 1.0, 0.006, 6, "mm")
         self.width_px = QSpinBox()
         self.height_px = QSpinBox()
         for box, value in ((self.width_px, 8858), (self.height_px, 12996)):
@@ -194,8 +197,8 @@ class AssembleWidget(QTabWidget):
     def _measurements_tab(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
-        self.image_points = _file_widget(CSV_FILTER)
-        self.fiducial_marks = _file_widget(CSV_FILTER)
+        self.image_points = file_widget(CSV_FILTER)
+        self.fiducial_marks = file_widget(CSV_FILTER)
         form.addRow(tr("Image points (photo,point,x,y[,sigma])"), self.image_points)
         form.addRow(tr("Fiducial marks (photo,mark,x,y; film)"), self.fiducial_marks)
         return page
@@ -210,7 +213,7 @@ class AssembleWidget(QTabWidget):
         group.addButton(self.control_from_file)
         group.addButton(self.control_from_layer)
         self.control_from_file.setChecked(True)
-        self.control_file = _file_widget(CSV_FILTER)
+        self.control_file = file_widget(CSV_FILTER)
         self.control_layer = QgsMapLayerComboBox()
         self.control_layer.setFilters(QgsMapLayerProxyModel.PointLayer)
         self.control_layer.setAllowEmptyLayer(True)
@@ -236,9 +239,9 @@ class AssembleWidget(QTabWidget):
     def _weights_tab(self) -> QWidget:
         page = QWidget()
         form = QFormLayout(page)
-        self.sigma_image = _spin(0.01, 1000.0, 5.0, 3, "µm")
-        self.sigma_xy = _spin(0.0001, 100.0, 0.02, 4, "m")
-        self.sigma_h = _spin(0.0001, 100.0, 0.04, 4, "m")
+        self.sigma_image = spin_box(0.01, 1000.0, 5.0, 3, "µm")
+        self.sigma_xy = spin_box(0.0001, 100.0, 0.02, 4, "m")
+        self.sigma_h = spin_box(0.0001, 100.0, 0.04, 4, "m")
         self.refraction = QCheckBox(tr("Atmospheric refraction"))
         self.refraction.setChecked(True)
         self.curvature = QCheckBox(tr("Earth curvature (LOCAL projects)"))

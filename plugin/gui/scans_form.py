@@ -14,7 +14,6 @@ from qgis.PyQt.QtCore import QT_TRANSLATE_NOOP, QCoreApplication
 from qgis.PyQt.QtWidgets import (
     QCheckBox,
     QComboBox,
-    QDoubleSpinBox,
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
@@ -33,7 +32,7 @@ from ..core import (
     read_fiducials_mm,
     scan_files,
 )
-from .assemble_widget import IO_MODELS, METHODS, AssembleError, crs_text
+from .assemble_widget import IO_MODELS, METHODS, AssembleError, crs_text, file_widget, spin_box
 
 CONTEXT = "ScansForm"
 CSV_FILTER = QT_TRANSLATE_NOOP(CONTEXT, "CSV files (*.csv *.txt);;All files (*.*)")
@@ -41,24 +40,6 @@ CSV_FILTER = QT_TRANSLATE_NOOP(CONTEXT, "CSV files (*.csv *.txt);;All files (*.*
 
 def tr(text: str) -> str:
     return QCoreApplication.translate(CONTEXT, text)
-
-
-def _spin(low: float, high: float, value: float, decimals: int, suffix: str = "") -> QDoubleSpinBox:
-    box = QDoubleSpinBox()
-    box.setRange(low, high)
-    box.setDecimals(decimals)
-    box.setValue(value)
-    if suffix:
-        box.setSuffix(f" {suffix}")
-    return box
-
-
-def _file(filter_: str | None = None, mode=QgsFileWidget.GetFile) -> QgsFileWidget:
-    widget = QgsFileWidget()
-    widget.setStorageMode(mode)
-    if filter_:
-        widget.setFilter(tr(filter_))
-    return widget
 
 
 class ScansForm(QWidget):
@@ -71,7 +52,7 @@ class ScansForm(QWidget):
 
         scans = QGroupBox(tr("Scans"))
         form = QFormLayout(scans)
-        self.folder = _file(mode=QgsFileWidget.GetDirectory)
+        self.folder = file_widget(context=CONTEXT, mode=QgsFileWidget.GetDirectory)
         self.folder.setObjectName("scansFolder")
         self.pattern = QLineEdit("*.tif")
         self.pattern.setToolTip(tr("which files of the folder are the scans; the photo id is the file name "
@@ -86,17 +67,17 @@ class ScansForm(QWidget):
 
         camera = QGroupBox(tr("Camera (the calibration certificate)"))
         cform = QFormLayout(camera)
-        self.focal = _spin(1.0, 2000.0, 152.0, 3, "mm")
-        self.ppx = _spin(-50.0, 50.0, 0.0, 3, "mm")
-        self.ppy = _spin(-50.0, 50.0, 0.0, 3, "mm")
+        self.focal = spin_box(1.0, 2000.0, 152.0, 3, "mm")
+        self.ppx = spin_box(-50.0, 50.0, 0.0, 3, "mm")
+        self.ppy = spin_box(-50.0, 50.0, 0.0, 3, "mm")
         pp = QHBoxLayout()
         pp.addWidget(QLabel(tr("x")))
         pp.addWidget(self.ppx)
         pp.addWidget(QLabel(tr("y")))
         pp.addWidget(self.ppy)
-        self.fiducials = _file(CSV_FILTER)
+        self.fiducials = file_widget(CSV_FILTER, context=CONTEXT)
         self.fiducials.setObjectName("certificateFiducials")
-        self.distortion = _file(CSV_FILTER)
+        self.distortion = file_widget(CSV_FILTER, context=CONTEXT)
         self.distortion.setObjectName("certificateDistortion")
         self.interior = QComboBox()
         for model in IO_MODELS:
@@ -109,15 +90,15 @@ class ScansForm(QWidget):
 
         flight = QGroupBox(tr("Flight"))
         fform = QFormLayout(flight)
-        self.index = _file(CSV_FILTER)
+        self.index = file_widget(CSV_FILTER, context=CONTEXT)
         self.index.setObjectName("flightIndex")
         self.index.setToolTip(tr("approximate photo centres photo,E,N[,H][,strip] in flight order, in the CRS "
                                  "below: the strips, and the photos file with their σ"))
-        self.sigma_xy = _spin(0.01, 10000.0, 50.0, 2, "m")
-        self.sigma_h = _spin(0.01, 10000.0, 30.0, 2, "m")
-        self.flying = _spin(0.0, 100000.0, 0.0, 1, "m")
+        self.sigma_xy = spin_box(0.01, 10000.0, 50.0, 2, "m")
+        self.sigma_h = spin_box(0.01, 10000.0, 30.0, 2, "m")
+        self.flying = spin_box(0.0, 100000.0, 0.0, 1, "m")
         self.flying.setSpecialValueText(tr("the mean H of the flight index"))
-        self.ground = _spin(-12000.0, 100000.0, 0.0, 1, "m")
+        self.ground = spin_box(-12000.0, 100000.0, 0.0, 1, "m")
         fform.addRow(tr("Flight index (optional)"), self.index)
         fform.addRow(tr("Index σ E, N"), self.sigma_xy)
         fform.addRow(tr("Index σ H"), self.sigma_h)
@@ -135,7 +116,8 @@ class ScansForm(QWidget):
         self.method = QComboBox()
         for method in METHODS:
             self.method.addItem(tr(method), method)
-        self.save_path = _file(QT_TRANSLATE_NOOP(CONTEXT, "aerotri project (*.toml)"), QgsFileWidget.SaveFile)
+        self.save_path = file_widget(QT_TRANSLATE_NOOP(CONTEXT, "aerotri project (*.toml)"), QgsFileWidget.SaveFile,
+                                     CONTEXT)
         self.save_path.setObjectName("scansProjectFile")
         self.save_path.lineEdit().setPlaceholderText(tr("empty: project.toml beside the scans folder"))
         self.replace = QCheckBox(tr("Replace an existing project file"))
