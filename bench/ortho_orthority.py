@@ -24,26 +24,13 @@ from pathlib import Path
 import numpy as np
 
 
-def tiles(path: Path, truth: Path, tile: int = 48) -> dict:
-    from aerotri_core.raster import open_raster, sample
+def tiles(path: Path, truth: Path) -> dict:
+    """Every 48² tile with data against the truth: the orthophoto tests' judge
+    (``tests/core/test_ortho.tile_statistics``, one Lucas–Kanade step per tile)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core"))
+    from test_ortho import tile_statistics
 
-    m, t = open_raster(path), open_raster(truth)
-    g, tg = m.grid(), t.grid()
-    shifts, corrs = [], []
-    for r0 in range(0, g.height - tile + 1, tile):
-        for c0 in range(0, g.width - tile + 1, tile):
-            data, ok = m.read(c0, r0, tile, tile)
-            if not ok.all():
-                continue
-            e, n = g.centres(c0, r0, tile, tile)
-            tv = sample(t, *tg.pixel_of(e, n))[0][0]
-            a = data[0].astype(float)
-            gy, gx = np.gradient(a)
-            grad = np.column_stack([gx[1:-1, 1:-1].ravel(), gy[1:-1, 1:-1].ravel()])
-            d = np.linalg.lstsq(grad, (tv - a)[1:-1, 1:-1].ravel(), rcond=None)[0]
-            shifts.append(float(np.hypot(*d)))
-            corrs.append(float(np.corrcoef(a.ravel(), tv.ravel())[0, 1]))
-    s, c = np.array(shifts), np.array(corrs)
+    s, c, _ = tile_statistics(path, truth, lambda e, n: np.ones(np.shape(e), bool))
     return {"tiles": int(s.size), "shift_p50_gsd": float(np.median(s)), "shift_p90_gsd": float(np.percentile(s, 90)),
             "corr_min": float(c.min()), "corr_median": float(np.median(c))}
 

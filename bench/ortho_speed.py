@@ -162,32 +162,27 @@ def gdalwarp_cmds(vrt: Path, grid: dict, gsd: float, crs: str, out: Path, thread
 
 
 def tile_shifts(raster: Path, truth: Path) -> dict:
-    """Tile shifts (GSD) that map ``raster`` onto ``truth`` (one Lucas–Kanade step per TILE² tile with
-    data, every TILE_STRIDE-th tile each way), p50 / p90, and the correlations."""
-    from aerotri_core.raster import open_raster, sample
+    """Tile shifts (GSD) that map ``raster`` onto ``truth`` (the orthophoto tests' judge,
+    ``tests/core/test_ortho.tile_statistics``: one Lucas–Kanade step per TILE² tile with data),
+    on every TILE_STRIDE-th tile each way; p50 / p90, and the correlations."""
+    from aerotri_core.raster import open_raster
 
-    m, t = open_raster(raster), open_raster(truth)
-    g, tg = m.grid(), t.grid()
-    shifts, corrs = [], []
-    for r0 in range(0, g.height - TILE + 1, TILE * TILE_STRIDE):
-        for c0 in range(0, g.width - TILE + 1, TILE * TILE_STRIDE):
-            data, ok = m.read(c0, r0, TILE, TILE)
-            if not ok.all():
-                continue
-            e, n = g.centres(c0, r0, TILE, TILE)
-            tv = sample(t, *tg.pixel_of(e, n))[0][0]
-            a = data[0].astype(float)
-            gy, gx = np.gradient(a)
-            grad = np.column_stack([gx[1:-1, 1:-1].ravel(), gy[1:-1, 1:-1].ravel()])
-            d = np.linalg.lstsq(grad, (tv - a)[1:-1, 1:-1].ravel(), rcond=None)[0]
-            shifts.append(float(np.hypot(*d)))
-            corrs.append(float(np.corrcoef(a.ravel(), tv.ravel())[0, 1]))
-    m.close()
-    t.close()
-    s = np.array(shifts)
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core"))
+    from test_ortho import TILE as JUDGE_TILE
+    from test_ortho import tile_statistics
+
+    assert JUDGE_TILE == TILE
+    with open_raster(raster) as m:
+        g = m.grid()
+
+    def every_stride(e, n):  # the tiles whose first pixel is on the stride, each way
+        cols, rows = g.pixel_of(e, n)
+        return ((np.floor(cols) // TILE) % TILE_STRIDE == 0) & ((np.floor(rows) // TILE) % TILE_STRIDE == 0)
+
+    s, corrs, _ = tile_statistics(raster, truth, every_stride)
     return {"tiles": len(s), "shift_p50_gsd": round(float(np.median(s)), 4) if s.size else None,
             "shift_p90_gsd": round(float(np.percentile(s, 90)), 4) if s.size else None,
-            "corr_min": round(float(np.min(corrs)), 4) if corrs else None}
+            "corr_min": round(float(np.min(corrs)), 4) if corrs.size else None}
 
 
 def main(argv=None) -> int:
