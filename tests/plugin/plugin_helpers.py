@@ -129,3 +129,25 @@ def approx_rows(layer_rows: dict[str, dict], cli_rows: dict[str, dict], keys=("E
                 assert got is None or got != got, (pid, key, got)
             else:
                 assert got == pytest.approx(float(want), abs=tol), (pid, key)
+
+
+def render_layers(layers: list, extent_layer, crs, width_px: int, margin: float):
+    """The layers (first on top) drawn over ``extent_layer``'s extent grown by ``margin``, in ``crs``,
+    ``width_px`` wide on white: the QImage a person sees in the map (QgsMapRendererParallelJob), and
+    the map settings it was drawn with (``setLayers`` and draw again for another picture of the same map)."""
+    from qgis.core import QgsMapRendererParallelJob, QgsMapSettings
+    from qgis.PyQt.QtCore import QSize
+    from qgis.PyQt.QtGui import QColor
+
+    settings = QgsMapSettings()
+    settings.setLayers(layers)
+    settings.setDestinationCrs(crs)
+    ext = extent_layer.extent()
+    ext.scale(margin)
+    settings.setExtent(ext)
+    settings.setOutputSize(QSize(width_px, int(width_px * ext.height() / ext.width())))
+    settings.setBackgroundColor(QColor(255, 255, 255))
+    job = QgsMapRendererParallelJob(settings)
+    job.start()
+    job.waitForFinished()
+    return job.renderedImage(), settings

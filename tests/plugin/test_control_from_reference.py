@@ -15,7 +15,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from plugin_helpers import REPO, core_env
+from plugin_helpers import REPO, core_env, render_layers
 from qgis.core import QgsProcessingException, QgsProject, QgsRasterLayer, QgsVectorLayer
 
 SCREENSHOT = Path("/tmp/aerotri_control_from_reference.png")
@@ -53,8 +53,6 @@ def changed(scene: Path, e: float, n: float) -> bool:
 
 def test_control_from_reference_layers_over_the_reference(plugin, scene, tmp_path):
     import processing
-    from qgis.core import QgsMapRendererParallelJob, QgsMapSettings
-    from qgis.PyQt.QtCore import QSize
     from qgis.PyQt.QtGui import QColor
 
     reference = QgsRasterLayer(str(scene / "reference.tif"), "reference")
@@ -90,18 +88,7 @@ def test_control_from_reference_layers_over_the_reference(plugin, scene, tmp_pat
         t = truth[r["photo"]]
         assert math.dist([float(r[c]) for c in "ENH"], [float(t[c]) for c in "ENH"]) <= 3.0
     # kept and rejected over the reference, rendered to a PNG (looked at)
-    settings = QgsMapSettings()
-    settings.setLayers([out, reference])
-    settings.setDestinationCrs(reference.crs())
-    ext = out.extent()
-    ext.scale(1.1)
-    settings.setExtent(ext)
-    settings.setOutputSize(QSize(1600, int(1600 * ext.height() / ext.width())))
-    settings.setBackgroundColor(QColor(255, 255, 255))
-    job = QgsMapRendererParallelJob(settings)
-    job.start()
-    job.waitForFinished()
-    image = job.renderedImage()
+    image, _ = render_layers([out, reference], out, reference.crs(), 1600, 1.1)
     assert image.save(str(SCREENSHOT))
     blue = orange = 0
     for x in range(0, image.width(), 2):

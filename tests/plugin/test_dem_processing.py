@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plugin_helpers import REPO, core_env
+from plugin_helpers import REPO, core_env, render_layers
 from qgis.core import QgsProcessingException, QgsProject, QgsRasterLayer
 from test_processing import run_qgis_process
 
@@ -79,11 +79,9 @@ def test_processing_run_dem_against_truth_loaded_styled_and_seen(plugin, solved,
     from qgis.core import (
         QgsHillshadeRenderer,
         QgsMapRendererParallelJob,
-        QgsMapSettings,
         QgsSingleBandPseudoColorRenderer,
         QgsVectorLayer,
     )
-    from qgis.PyQt.QtCore import QSize
     from qgis.PyQt.QtGui import QColor
 
     result = processing.runAndLoadResults("aerotri:dem", {
@@ -111,18 +109,7 @@ def test_processing_run_dem_against_truth_loaded_styled_and_seen(plugin, solved,
     sym.setColor(QColor(0, 0, 0, 0))
     sym.symbolLayer(0).setStrokeColor(QColor(255, 40, 40))
     sym.symbolLayer(0).setStrokeWidth(0.8)
-    settings = QgsMapSettings()
-    settings.setLayers([foot, dem])
-    settings.setDestinationCrs(dem.crs())
-    ext = foot.extent()
-    ext.scale(1.08)
-    settings.setExtent(ext)
-    settings.setOutputSize(QSize(1400, int(1400 * ext.height() / ext.width())))
-    settings.setBackgroundColor(QColor(255, 255, 255))
-    job = QgsMapRendererParallelJob(settings)
-    job.start()
-    job.waitForFinished()
-    image = job.renderedImage()
+    image, settings = render_layers([foot, dem], foot, dem.crs(), 1400, 1.08)
     assert image.save(str(SCREENSHOT))
     # not blank: shades of grey from the relief (many levels), and the red outlines
     reds = greys = 0

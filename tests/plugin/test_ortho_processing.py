@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomllib
-from plugin_helpers import REPO, core_env
+from plugin_helpers import REPO, core_env, render_layers
 from qgis.core import QgsProcessingException, QgsProject, QgsRasterLayer
 from test_processing import run_qgis_process
 
@@ -70,8 +70,7 @@ def mosaic_statistics(mosaic: Path, scene: Path, tile: int = 32) -> tuple[float,
 
 def test_processing_run_mosaic_against_truth_loaded_and_seen(plugin, rendered, tmp_path):
     import processing
-    from qgis.core import QgsMapRendererParallelJob, QgsMapSettings, QgsVectorLayer
-    from qgis.PyQt.QtCore import QSize
+    from qgis.core import QgsVectorLayer
     from qgis.PyQt.QtGui import QColor
 
     dem = QgsRasterLayer(str(rendered / "dem.tif"), "dem")
@@ -103,18 +102,7 @@ def test_processing_run_mosaic_against_truth_loaded_and_seen(plugin, rendered, t
     seam_sym.setColor(QColor(0, 0, 0, 0))
     seam_sym.symbolLayer(0).setStrokeColor(QColor(40, 120, 255))
     seam_sym.symbolLayer(0).setStrokeWidth(0.5)
-    settings = QgsMapSettings()
-    settings.setLayers([foot, seams, mosaic])
-    settings.setDestinationCrs(mosaic.crs())
-    ext = mosaic.extent()
-    ext.scale(1.08)
-    settings.setExtent(ext)
-    settings.setOutputSize(QSize(1400, int(1400 * ext.height() / ext.width())))
-    settings.setBackgroundColor(QColor(255, 255, 255))
-    job = QgsMapRendererParallelJob(settings)
-    job.start()
-    job.waitForFinished()
-    image = job.renderedImage()
+    image, _ = render_layers([foot, seams, mosaic], mosaic, mosaic.crs(), 1400, 1.08)
     assert image.save(str(SCREENSHOT))
     # not blank: the mosaic's grey texture and the red footprint outlines are both there
     reds = sum(1 for x in range(0, image.width(), 3) for y in range(0, image.height(), 3)
