@@ -163,26 +163,34 @@ def _ties_affine(rows, source: str, target: str, xy: np.ndarray, k: int) -> np.n
     return coef
 
 
-def _common_counts(rows, photo: str) -> dict[str, int]:
-    """How many points of the image-point table each other photo shares with ``photo``."""
-    on = {r["point"] for r in rows if r["photo"] == photo}
-    out: dict[str, int] = {}
+def _common_counts(rows) -> dict[str, dict[str, int]]:
+    """photo → {other photo: how many points of the image-point table the two share}, in one pass."""
+    on: dict[str, set[str]] = {}
     for r in rows:
-        if r["photo"] != photo and r["point"] in on:
-            out[r["photo"]] = out.get(r["photo"], 0) + 1
+        on.setdefault(r["point"], set()).add(r["photo"])
+    out: dict[str, dict[str, int]] = {}
+    for photos in on.values():
+        for p in photos:
+            row = out.setdefault(p, {})
+            for q in photos:
+                if q != p:
+                    row[q] = row.get(q, 0) + 1
     return out
 
 
-def _transfer_order(rows, clicked: str, targets: list[str]) -> list[str]:
+def _transfer_order(counts: dict[str, dict[str, int]], clicked: str, targets: list[str]) -> list[str]:
     """The targets in the order they can be reached: breadth first from the clicked photo over the
     photos sharing ≥ 3 points, each step to the best-connected one (then the rest, unreachable)."""
     order: list[str] = []
     reached = {clicked}
     left = [t for t in targets if t != clicked]
-    counts = {p: _common_counts(rows, p) for p in {clicked, *left}}
+
+    def link(t: str) -> int:
+        return max((counts.get(k, {}).get(t, 0) for k in reached), default=0)
+
     while left:
-        best = max(left, key=lambda t: max((counts[k].get(t, 0) for k in reached), default=0))
-        if max((counts[k].get(best, 0) for k in reached), default=0) < 3:
+        best = max(left, key=link)
+        if link(best) < 3:
             return order + left
         order.append(best)
         reached.add(best)
@@ -190,11 +198,12 @@ def _transfer_order(rows, clicked: str, targets: list[str]) -> list[str]:
     return order
 
 
-def _best_source(rows, known: dict[str, tuple[np.ndarray, np.ndarray]], target: str) -> str | None:
+def _best_source(counts: dict[str, dict[str, int]], known: dict[str, tuple[np.ndarray, np.ndarray]],
+                 target: str) -> str | None:
     """The photo among ``known`` (clicked or matched) sharing the most points with ``target`` (≥ 3)."""
-    counts = _common_counts(rows, target)
-    best = max(known, key=lambda k: counts.get(k, 0))
-    return best if counts.get(best, 0) >= 3 else None
+    shared = counts.get(target, {})
+    best = max(known, key=lambda k: shared.get(k, 0))
+    return best if shared.get(best, 0) >= 3 else None
 
 
 # ---------------------------------------------------------------- refinement
@@ -256,7 +265,8 @@ def predict_point(request: PredictRequest) -> PredictResult:
         src_reader = open_scan(scans.image_path(req.photo), f"scan of photo {req.photo}") if req.refine else None
         # from the tie points: photos matched so far → (position px, d px(photo) / d px(clicked))
         known: dict[str, tuple[np.ndarray, np.ndarray]] = {req.photo: (xy, np.eye(2))}
-        for t in (targets if oriented is not None else _transfer_order(rows, req.photo, targets)):
+        counts = _common_counts(rows) if oriented is None else {}
+        for t in (targets if oriented is not None else _transfer_order(counts, req.photo, targets)):
             via = None
             if oriented is not None:
                 p = oriented.project_to(t, ground)
@@ -270,7 +280,7 @@ def predict_point(request: PredictRequest) -> PredictResult:
                 linear = np.column_stack(jac)
                 method = "orientation"
             else:
-                via = _best_source(rows, known, t)
+                via = _best_source(counts, known, t)
                 if via is None:
                     continue
                 at, lin_via = known[via]
