@@ -654,6 +654,8 @@ def test_ngi_dmc_block_against_the_agencys_dem(tmp_path):
     dd = diff[np.isfinite(diff)]
     assert dd.size > 50_000
     assert abs(np.median(dd)) < 2.0 and nmad(dd) < 4.0, (np.median(dd), nmad(dd))
+    print(f"NGI DEM − SUDEM: median {np.median(dd):+.2f} m, NMAD {nmad(dd):.2f} m over {dd.size} cells, "
+          f"coverage {res.coverage:.1%}")
     x = np.clip(np.nan_to_num(diff) / 20.0, -1, 1)
     img = np.dstack([np.where(x > 0, 255, 255 * (1 + x)), 255 * (1 - np.abs(x)), np.where(x < 0, 255, 255 * (1 - x))])
     img[~np.isfinite(diff)] = 200
