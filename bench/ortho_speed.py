@@ -11,18 +11,19 @@ in a fresh process, timed (wall, CPU of the process and its threads, peak RSS), 
 interleaved:
 
 - **aerotri**: ``python -m aerotri_core ortho … --photos PHOTO`` (bilinear; tiled 256², DEFLATE
-  with predictor 2, an alpha band, BIGTIFF=IF_SAFER, internal AVERAGE overviews; GDAL's cache at
+  with predictor 2 at level 1, an alpha band, BIGTIFF=IF_SAFER, internal AVERAGE overviews; GDAL's cache at
   the command's 256 MB; threads: one per core, GDAL's compression with as many), and the same with
   ``--compress jpeg``.
 - **gdalwarp** producing the same grid (``-te``/``-ts`` of aerotri's ``ortho.json``) from the same
   scan: bilinear, ``-et 0.02`` (the same interpolation tolerance in source pixels), ``-dstalpha``,
   the same creation options (``TILED=YES BLOCKXSIZE=256 BLOCKYSIZE=256 COMPRESS=DEFLATE
-  PREDICTOR=2 BIGTIFF=IF_SAFER INTERLEAVE=PIXEL``), then ``gdaladdo -r average`` with the same
-  factors. The geometry is given as geolocation arrays (GDAL's per-pixel geometry): the ground
-  E, N of every 16th scan pixel from the exact chain (``PhotoGeometry.local_on_surface`` on the
-  DEM), in a VRT of the scan with the GEOLOCATION metadata domain. Prepared once, not timed in
-  gdalwarp's figure (its time is stated). Twice: one thread (as issue 26 measured), and both cores
-  (``-multi -wo NUM_THREADS=2 -co NUM_THREADS=2``, ``GDAL_NUM_THREADS=2`` for gdaladdo).
+  PREDICTOR=2 ZLEVEL=1 BIGTIFF=IF_SAFER INTERLEAVE=PIXEL``), then ``gdaladdo -r average`` with the
+  same factors and level (``--config ZLEVEL_OVERVIEW 1``). The geometry is given as geolocation
+  arrays (GDAL's per-pixel geometry): the ground E, N of every 16th scan pixel from the exact
+  chain (``PhotoGeometry.local_on_surface`` on the DEM), in a VRT of the scan with the
+  GEOLOCATION metadata domain. Prepared once, not timed in gdalwarp's figure (its time is stated).
+  Twice: one thread (as issue 26 measured), and both cores (``-multi -wo NUM_THREADS=2
+  -co NUM_THREADS=2``, ``GDAL_NUM_THREADS=2`` for gdaladdo).
 - **mosaic**: aerotri's orthophotos of all photos and the mosaic (the issue's 8 min 56 s).
 
 Accuracy: aerotri's orthophoto and gdalwarp's against the rendered truth (tile shifts p90 in GSD,
@@ -46,8 +47,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SOURCE = Path("/tmp/w/b15")
 GEOLOC_STEP_PX = 16
-CREATION = ["TILED=YES", "BLOCKXSIZE=256", "BLOCKYSIZE=256", "COMPRESS=DEFLATE", "PREDICTOR=2", "BIGTIFF=IF_SAFER",
-            "INTERLEAVE=PIXEL"]
+CREATION = ["TILED=YES", "BLOCKXSIZE=256", "BLOCKYSIZE=256", "COMPRESS=DEFLATE", "PREDICTOR=2", "ZLEVEL=1",
+            "BIGTIFF=IF_SAFER", "INTERLEAVE=PIXEL"]  # aerotri's defaults (raster.gdal_raster.DEFLATE_LEVEL = 1)
 TILE = 48
 TILE_STRIDE = 20  # every 20th tile each way: ~500 tiles of a 15 000² orthophoto
 
@@ -154,7 +155,7 @@ def gdalwarp_cmds(vrt: Path, grid: dict, gsd: float, crs: str, out: Path, thread
     cmd += [str(vrt), str(out)]
     from aerotri_core.raster.gdal_raster import overview_factors
 
-    addo = ["gdaladdo", "-q", "-r", "average"]
+    addo = ["gdaladdo", "-q", "-r", "average", "--config", "ZLEVEL_OVERVIEW", "1"]
     if threads > 1:
         addo += ["--config", "GDAL_NUM_THREADS", str(threads)]
     addo += [str(out)] + [str(f) for f in overview_factors(w, h)]

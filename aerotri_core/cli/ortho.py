@@ -39,6 +39,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--compress", choices=["deflate", "jpeg"], default="deflate",
                     help="deflate (lossless, default) or jpeg (8-bit scans; YCbCr for RGB; an internal mask)")
     ap.add_argument("--jpeg-quality", type=int, default=90, help="JPEG quality 1-100 (default 90)")
+    ap.add_argument("--deflate-level", type=int, default=1,
+                    help="DEFLATE level 1-12 (default 1, the fastest; GDAL's default is 6: a few per cent "
+                         "smaller files, ten times slower to write)")
     ap.add_argument("--threads", type=int, default=0,
                     help="threads computing and compressing (default 0: one per core)")
     ap.add_argument("--max-pixels", type=float,
@@ -68,7 +71,8 @@ def execute(args: argparse.Namespace) -> int:
                                     per_photo=not args.no_photos, mosaic=args.mosaic, balance=args.balance,
                                     resampling=args.resampling, fiducial_mask_mm=args.fiducial_mask_mm,
                                     edge_mask_mm=args.edge_mask_mm, threads=args.threads, compress=args.compress,
-                                    jpeg_quality=args.jpeg_quality, max_pixels=args.max_pixels), progress=show)
+                                    jpeg_quality=args.jpeg_quality, deflate_level=args.deflate_level,
+                                    max_pixels=args.max_pixels), progress=show)
     if not args.quiet:
         print(f"ortho: GSD {res.gsd_m:g} m, surface: {res.surface}; {len(res.photo_rasters)} photo raster(s)"
               f"{', mosaic.tif, seamlines.geojson' if res.mosaic else ''}, ortho.json -> {args.out} "

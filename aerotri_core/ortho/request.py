@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..raster import COMPRESSIONS, GridSpec
-from ..raster.gdal_raster import JPEG_QUALITY
+from ..raster.gdal_raster import DEFLATE_LEVEL, JPEG_QUALITY
 
 RESAMPLING = ("bilinear", "cubic")
 COMPRESSION = COMPRESSIONS  # "deflate" (lossless), "jpeg" (8-bit data; YCbCr for RGB)
@@ -38,7 +38,9 @@ class OrthoRequest:
     :param threads: worker threads computing blocks, and GDAL's threads compressing them; 0: one
         per core.
     :param compress: ``deflate`` (lossless) or ``jpeg`` (lossy, 8-bit scans only; YCbCr for RGB;
-        the alpha becomes an internal mask); ``jpeg_quality`` 1–100.
+        the alpha becomes an internal mask); ``jpeg_quality`` 1–100; ``deflate_level`` 1–12
+        (1, the default, the fastest: a few per cent larger files than GDAL's default 6 in a
+        tenth of the time).
     :param max_pixels: the most pixels the rasters may hold together (all photo rasters and the
         mosaic); None: 16 × the scans' pixels, at least 10⁹ (``run.size_limit_px``).
     """
@@ -60,6 +62,7 @@ class OrthoRequest:
     threads: int = 0
     compress: str = "deflate"
     jpeg_quality: int = JPEG_QUALITY
+    deflate_level: int = DEFLATE_LEVEL
     max_pixels: float | None = None
 
 

@@ -51,7 +51,7 @@ from ..geometry.frames import LocalFrame
 from ..imaging.surface import surface_for
 from ..project import CameraKind, read_project
 from ..raster import GeoTiffWriter, GridSpec, RasterReader, open_raster, open_scan, polygonize_labels
-from ..raster.gdal_raster import TILE_PX
+from ..raster.gdal_raster import DEFLATE_LEVELS, TILE_PX
 from ..results.run_folder import read_run_folder
 from . import lattice
 from .backward import OrientedPhoto, PhotoProjector
@@ -230,6 +230,8 @@ def check_request(r: OrthoRequest) -> None:
     options.one_of("compress", r.compress, COMPRESSION)
     if r.compress == "jpeg":
         options.integer("jpeg_quality", r.jpeg_quality, 1, 100)
+    else:
+        options.integer("deflate_level", r.deflate_level, *DEFLATE_LEVELS)
     block = options.integer("block_px", r.block_px, TILE_PX)
     if block % TILE_PX:
         raise InputError(f"block_px must be a positive multiple of {TILE_PX}, got {r.block_px!r}")
@@ -420,7 +422,8 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
                 gains = _gains(run, mosaic_grid, projectors, frame, surface)
             if r.per_photo:
                 mosaic_no_height = ctx.compose_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids,
-                                                      {p: stage / f"ortho_{p}.tif" for p in photos}, wkt, gains)
+                                                      {p: stage / f"ortho_{p}.tif" for p in photos}, wkt, gains,
+                                                      no_height)
             else:
                 mosaic_no_height = ctx.write_mosaic(stage / "mosaic.tif", out / "mosaic.tif", mosaic_grid, grids, wkt,
                                                     gains, stats)
@@ -448,7 +451,8 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
             "grid": {"x0_m": mosaic_grid.x0_m, "y0_m": mosaic_grid.y0_m, "width": mosaic_grid.width,
                      "height": mosaic_grid.height},
             "resampling": r.resampling,
-            "compression": {"method": r.compress, "jpeg_quality": r.jpeg_quality if r.compress == "jpeg" else None},
+            "compression": {"method": r.compress, "jpeg_quality": r.jpeg_quality if r.compress == "jpeg" else None,
+                            "deflate_level": r.deflate_level if r.compress == "deflate" else None},
             "threads": run.threads,
             "size": {"pixels": pixels, "limit_pixels": size_limit_px(_scan_pixels(scans, photos), r.max_pixels)},
             "interpolation": {"tolerance_px": lattice.TOLERANCE_PX,
@@ -529,7 +533,7 @@ class _Context:
         r = self.run.r
         return GeoTiffWriter(path, grid.width, grid.height, n_bands, dtype, grid=grid, wkt=wkt, alpha=True,
                              compress=r.compress, jpeg_quality=r.jpeg_quality, num_threads=self.run.threads,
-                             display=display)
+                             display=display, deflate_level=r.deflate_level)
 
     # --- one photo -------------------------------------------------------------------------
 
@@ -566,31 +570,55 @@ class _Context:
     # --- the mosaic from the photo rasters (no second resampling) ---------------------------
 
     def compose_mosaic(self, path: Path, display: Path, grid: GridSpec, grids, rasters: dict[str, Path], wkt,
-                       gains) -> int:
+                       gains, photo_no_height: dict[str, int]) -> int:
         """The mosaic from the photo rasters; returns its pixels without height (on a photo's format,
-        no height: projected again only in the blocks where the surface has no height somewhere)."""
+        no height: projected again only in the blocks of a photo whose raster has such pixels,
+        ``photo_no_height``: a photo without them adds none to the mosaic's)."""
         none_px: dict[tuple[int, int], int] = {}
         readers = {p: open_raster(rasters[p], f"orthophoto of photo {p}") for p in rasters}
         try:
             offset = {p: (int(round((grid.x0_m - grids[p].x0_m) / grid.gsd_m)),
                           int(round((grids[p].y0_m - grid.y0_m) / grid.gsd_m))) for p in rasters}
+            order = {p: k for k, p in enumerate(rasters)}
+            gained = any(gains[p] != 1.0 for p in rasters)
 
             def block(col0, row0, bw, bh):
                 cands = [p for p in rasters if _intersects(grid, col0, row0, bw, bh, grids[p])]
                 e, n = _axes(grid, col0, row0, bw, bh)
-                ge, gn = np.meshgrid(e, n)
                 best = np.full((bh, bw), np.inf)
-                out = np.zeros((self.n_bands, bh, bw))
-                for p in cands:  # the photos' order: the first of equal distances wins, as in _choose
+                out = np.zeros((self.n_bands, bh, bw), np.float64 if gained else self.dtype)
+                best_k = None
+                # The nearest nadir wins; of equal distances the first photo in the photos' order, as in _choose.
+                # The photos are read nearest first: once every pixel has a photo, one whose nadir is farther
+                # from the whole block than the farthest chosen cannot win a pixel, and is not read.
+                lower = {p: _lower_d2(e, n, self.oriented[p].centre_enh) for p in cands}
+                farthest = np.inf  # the largest chosen distance (inf while a pixel has no photo)
+                for p in sorted(cands, key=lambda q: (lower[q], order[q])):
+                    if lower[p] > farthest:
+                        break
                     data, ok = readers[p].read(col0 + offset[p][0], row0 + offset[p][1], bw, bh)
                     c = self.oriented[p].centre_enh
-                    d2 = np.where(ok, (ge - c[0]) ** 2 + (gn - c[1]) ** 2, np.inf)
-                    take = d2 < best
-                    if take.any():
-                        best[take] = d2[take]
-                        out[:, take] = data[:, take] * gains[p] if gains[p] != 1.0 else data[:, take]
-                none_px[(col0, row0)] = self._no_height(e, n, cands)
-                return _cast(out, self.dtype), _alpha(np.isfinite(best), (bh, bw))
+                    d2 = (n - c[1])[:, None] ** 2 + (e - c[0])[None, :] ** 2  # separable: E by column, N by row
+                    values = data * gains[p] if gained else data
+                    if best_k is None:  # the first photo read takes every pixel it sees
+                        all_ok = bool(ok.all())
+                        if not all_ok:
+                            np.copyto(d2, np.inf, where=~ok)
+                            np.copyto(values, 0, where=~ok[None])
+                        best, out = d2, values
+                        best_k = np.full((bh, bw), order[p], np.int32)
+                    else:
+                        take = ok & (d2 < best)
+                        tie = ok & (d2 == best)
+                        if tie.any():
+                            take |= tie & (order[p] < best_k)
+                        np.copyto(best, d2, where=take)
+                        np.copyto(best_k, order[p], where=take)
+                        np.copyto(out, values, where=take[None])
+                    farthest = float(best.max())
+                if any(photo_no_height.get(p, 0) for p in cands):
+                    none_px[(col0, row0)] = self._no_height(e, n, [p for p in cands if photo_no_height.get(p, 0)])
+                return (_cast(out, self.dtype) if gained else out), _alpha(np.isfinite(best), (bh, bw))
 
             self._write_blocks(path, display, grid, wkt, block)
         finally:
@@ -737,6 +765,14 @@ def _inside(ring: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
             xi = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
         inside ^= cross & (x < xi)
     return inside
+
+
+def _lower_d2(e: np.ndarray, n: np.ndarray, centre_enh) -> float:
+    """The least squared horizontal distance from a nadir (E, N) to the pixel centres of a block
+    (E[j], N[i]): the nearest point of their box."""
+    de = max(float(e.min()) - centre_enh[0], 0.0, centre_enh[0] - float(e.max()))
+    dn = max(float(n.min()) - centre_enh[1], 0.0, centre_enh[1] - float(n.max()))
+    return de * de + dn * dn
 
 
 def _intersects(a: GridSpec, col0, row0, bw, bh, b: GridSpec) -> bool:

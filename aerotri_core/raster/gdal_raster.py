@@ -50,6 +50,9 @@ CHUNK_PX = 32768  # positions resampled at a time: the temporaries (≤ 256 KiB 
 # below glibc's trim threshold: larger ones are returned to the system and page-faulted in again, each time)
 COMPRESSIONS = ("deflate", "jpeg")
 JPEG_QUALITY = 90  # GDAL's default is 75; 90 keeps the texture of a scan (a third of DEFLATE's size at 15 µm)
+DEFLATE_LEVEL = 1  # GDAL's default is 6; with libdeflate, level 1 writes a 15 600² px orthophoto (and its
+# alpha) 10× faster (2.3 s against 25 s, one thread) for a file 4 % larger (249 against 239 MB); 1–12
+DEFLATE_LEVELS = (1, 12)  # libdeflate's range (zlib's is 1–9: GDAL clamps)
 
 
 def have_gdal() -> bool:
@@ -557,8 +560,9 @@ class GeoTiffWriter:
     :param wkt: the CRS (empty: none).
     :param nodata: the nodata value of the data bands (None: none).
     :param alpha: an alpha band (0: no data, 255: data); with JPEG an internal mask instead.
-    :param compress: ``deflate`` (lossless, with a predictor) or ``jpeg`` (8-bit data only; YCbCr
-        for 3 bands; ``jpeg_quality`` 1–100).
+    :param compress: ``deflate`` (lossless, with a predictor; ``deflate_level`` 1–12, default 1,
+        the fastest; the overviews inherit it) or ``jpeg`` (8-bit data only; YCbCr for 3 bands;
+        ``jpeg_quality`` 1–100).
     :param num_threads: GDAL threads compressing tiles (GTiff ``NUM_THREADS``) and overviews.
     :param display: how the file is named in messages (default ``path``; e.g. its final place
         when ``path`` is in a staging folder).
@@ -571,7 +575,8 @@ class GeoTiffWriter:
     def __init__(self, path, width: int, height: int, n_bands: int = 1, dtype=np.uint8,
                  grid: GridSpec | None = None, wkt: str = "", nodata: float | None = None,
                  alpha: bool = False, compress: str = "deflate", jpeg_quality: int = JPEG_QUALITY,
-                 num_threads: int = 1, display=None, overview_resampling: str = "AVERAGE"):
+                 num_threads: int = 1, display=None, overview_resampling: str = "AVERAGE",
+                 deflate_level: int = DEFLATE_LEVEL):
         _gdal()  # a clear error where GDAL is missing, before gdal_array's ImportError
         from osgeo import gdal_array
 
@@ -597,8 +602,15 @@ class GeoTiffWriter:
             opts += ["COMPRESS=JPEG", f"JPEG_QUALITY={int(jpeg_quality)}"]
         else:
             integer = np.issubdtype(self.dtype, np.integer)
-            opts += ["COMPRESS=DEFLATE", f"PREDICTOR={2 if integer else 3}"]
+            lo, hi = DEFLATE_LEVELS
+            if isinstance(deflate_level, bool) or not isinstance(deflate_level, (int, np.integer)) \
+                    or not lo <= deflate_level <= hi:
+                raise InputError(f"{self.display}: deflate_level must be a whole number {lo}-{hi}, "
+                                 f"got {deflate_level!r}")
+            opts += ["COMPRESS=DEFLATE", f"PREDICTOR={2 if integer else 3}", f"ZLEVEL={int(deflate_level)}"]
         self._overview_config = {"GDAL_NUM_THREADS": str(self.num_threads)}
+        if not jpeg:
+            self._overview_config["ZLEVEL_OVERVIEW"] = str(int(deflate_level))
         if jpeg:
             self._overview_config.update(JPEG_QUALITY_OVERVIEW=str(int(jpeg_quality)))
         total = n_bands + (1 if self.alpha else 0)

@@ -54,6 +54,7 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
     EDGE_MASK_MM = "EDGE_MASK_MM"
     COMPRESS = "COMPRESS"
     JPEG_QUALITY = "JPEG_QUALITY"
+    DEFLATE_LEVEL = "DEFLATE_LEVEL"
     MAX_PIXELS = "MAX_PIXELS"
     THREADS = "THREADS"
     OUTPUT_FOLDER = "OUTPUT_FOLDER"
@@ -83,7 +84,8 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
             "<b>PER_PHOTO</b>: ortho_{photo}.tif each; <b>BALANCE</b>: gain balancing in the mosaic.<br>"
             "<b>FIDUCIAL_MASK_MM</b>: radius left out around each fiducial mark (0: none); <b>EDGE_MASK_MM</b>: "
             "width left out inside the format edge.<br>"
-            "<b>COMPRESS</b>: 0 DEFLATE (lossless), 1 JPEG (8-bit scans, YCbCr for RGB; <b>JPEG_QUALITY</b>). "
+            "<b>COMPRESS</b>: 0 DEFLATE (lossless), 1 JPEG (8-bit scans, YCbCr for RGB; <b>JPEG_QUALITY</b>); "
+            "<b>DEFLATE_LEVEL</b> 1-12 (1: the fastest, a few per cent larger files). "
             "<b>MAX_PIXELS</b>: the most pixels the rasters may hold (0: 16 × the scans', at least 10⁹). "
             "<b>THREADS</b>: 0 = one per core.<br>"
             "Outputs: GeoTIFF in the project CRS, tiled, compressed, with overviews and an alpha band (JPEG: "
@@ -121,6 +123,9 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
         self.addParameter(QgsProcessingParameterNumber(
             self.JPEG_QUALITY, self.tr("JPEG quality (1-100)"), QgsProcessingParameterNumber.Integer,
             defaultValue=90, minValue=1, maxValue=100))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.DEFLATE_LEVEL, self.tr("DEFLATE level (1 = fastest, 12 = smallest)"),
+            QgsProcessingParameterNumber.Integer, defaultValue=1, minValue=1, maxValue=12))
         self.addParameter(QgsProcessingParameterNumber(
             self.MAX_PIXELS, self.tr("Most pixels of the output (0 = 16 × the scans', at least 1e9)"),
             QgsProcessingParameterNumber.Double, defaultValue=0.0, minValue=0.0))
@@ -174,6 +179,7 @@ class OrthorectifyAlgorithm(AerotriAlgorithm):
             edge_mask_mm=self.parameterAsDouble(parameters, self.EDGE_MASK_MM, context),
             compress=COMPRESS[self.parameterAsEnum(parameters, self.COMPRESS, context)],
             jpeg_quality=self.parameterAsInt(parameters, self.JPEG_QUALITY, context),
+            deflate_level=self.parameterAsInt(parameters, self.DEFLATE_LEVEL, context),
             max_pixels=self.parameterAsDouble(parameters, self.MAX_PIXELS, context) or None,
             threads=self.parameterAsInt(parameters, self.THREADS, context))
         last = {"message": None}

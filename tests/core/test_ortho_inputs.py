@@ -316,6 +316,7 @@ def test_an_engineering_dem_in_a_local_project_is_the_dem_without_crs(strip, tmp
     (["--edge-mask-mm", "nan"], ["edge_mask_mm", "nan"]), (["--edge-mask-mm=-1"], ["edge_mask_mm"]),
     (["--edge-mask-mm", "200"], ["edge_mask_mm", "photo 1001"]),
     (["--compress", "jpeg", "--jpeg-quality", "0"], ["jpeg_quality"]),
+    (["--deflate-level", "0"], ["deflate_level", "0"]), (["--deflate-level", "13"], ["deflate_level", "13"]),
     (["--threads=-1"], ["threads"]), (["--max-pixels", "0"], ["max_pixels"]),
     (["--max-pixels", "nan"], ["max_pixels"]),
 ])
@@ -551,8 +552,26 @@ def test_jpeg_compression_beside_deflate(strip, reference, tmp_path):
     inner = ref_mask & np.roll(ref_mask, 8, 0) & np.roll(ref_mask, -8, 0) & np.roll(ref_mask, 8, 1) \
         & np.roll(ref_mask, -8, 1)  # away from the edges of the data
     assert np.abs(values - ref)[inner].mean() < 3.0
-    assert json.loads(res.report.read_text())["compression"] == {"method": "jpeg", "jpeg_quality": 90}
+    assert json.loads(res.report.read_text())["compression"] == {"method": "jpeg", "jpeg_quality": 90,
+                                                                 "deflate_level": None}
     with open_raster(res.mosaic) as r:  # aerotri reads it back with its mask
         _, ok = r.read(0, 0, r.width, r.height)
         assert np.array_equal(ok, ref_mask)
 
+
+
+def test_the_deflate_level_changes_the_size_never_the_pixels(strip, reference, tmp_path):
+    """Level 1 (the default) and level 9: the same values and alpha in every raster, the level stated
+    in ortho.json, and level 9 the smaller file (DEFLATE is lossless; the level only trades time for
+    size)."""
+    res = orthorectify(request(strip, tmp_path / "o", dem=strip.dem_path, mosaic=True, deflate_level=9))
+    assert json.loads(reference.report.read_text())["compression"] == {"method": "deflate", "jpeg_quality": None,
+                                                                       "deflate_level": 1}
+    assert json.loads(res.report.read_text())["compression"]["deflate_level"] == 9
+    for name in ["mosaic.tif"] + [f"ortho_{p}.tif" for p in reference.photo_rasters]:
+        a, b = gdal.Open(str(reference.report.parent / name)), gdal.Open(str(res.report.parent / name))
+        assert np.array_equal(a.ReadAsArray(), b.ReadAsArray()), name
+        ov_a, ov_b = a.GetRasterBand(1).GetOverview(0), b.GetRasterBand(1).GetOverview(0)
+        assert np.array_equal(ov_a.ReadAsArray(), ov_b.ReadAsArray()), name
+        a = b = None
+        assert (res.report.parent / name).stat().st_size < (reference.report.parent / name).stat().st_size, name
