@@ -55,6 +55,7 @@ STAGES = ("render", "fiducials", "ties", "solve", "ortho")
 USER_STAGES = STAGES[1:]
 GOALS = {"hour_s": 3600.0, "peak_mib": 4096.0, "photos": 100}
 SCAN_UM = 15.0
+CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 # the block extrapolated to: 100 photos as 5 strips of 20, flown like the measured block
 TARGET_STRIPS, TARGET_PER_STRIP = 5, 20
 
@@ -450,8 +451,8 @@ def report(f: dict) -> str:
     if g:
         h, m = g["hour"], g["memory"]
         lines += ["", f"goal ≤ 1 h for 100 photos: {'met' if h['met'] else 'NOT met'} by wall time "
-                      f"({h['wall_s'] / 60:.1f} min), {'met' if h['met_cpu'] else 'NOT met'} by CPU time "
-                      f"({h['cpu_s'] / 60:.1f} min)",
+                      f"({h['wall_s'] / 60:.1f} min), {'met' if h['met_cpu'] else 'NOT met'} by CPU time, as on "
+                      f"one core ({h['cpu_s'] / 60:.1f} min: {h['cpu_s'] / 60 / CORES:.1f} min of the {CORES} cores)",
                   f"goal peak ≤ 4 GiB: {'met' if m['met'] else 'NOT met'} ({m['peak_mib']:.0f} MiB)"]
     a = f.get("accuracy")
     if a:

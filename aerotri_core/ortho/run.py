@@ -412,11 +412,14 @@ def _orthorectify(run: _Run, project, photos, oriented, frame, surface, scans, g
     ctx = _Context(run, surface, projectors, oriented, gsd)
     with _faults_named(out), staged(out, ".aerotri-ortho-", owned=owned) as (stage, _moved):
         if r.per_photo:
-            for p in photos:
-                name = f"ortho_{p}.tif"
-                coverage[p], no_height[p] = ctx.write_photo(stage / name, out / name, grids[p], p, wkt, stats[p])
-                written[p] = out / name
-                files.append(name)
+            with _Closer() as closer:
+                for p in photos:
+                    name = f"ortho_{p}.tif"
+                    coverage[p], no_height[p], writer = ctx.write_photo(stage / name, out / name, grids[p], p, wkt,
+                                                                        stats[p])
+                    closer.close(writer)
+                    written[p] = out / name
+                    files.append(name)
         if r.mosaic:
             if r.balance:
                 gains = _gains(run, mosaic_grid, projectors, frame, surface)
@@ -521,6 +524,42 @@ def _check_size(r: OrthoRequest, photos, grids, mosaic_grid, scans, gsd: float) 
     return pixels
 
 
+class _Closer:
+    """Closes the photo rasters one after the other in a thread of its own: the overviews of one photo
+    (GDAL reads the raster back, averages and compresses: a few seconds on one core) are built while
+    the blocks of the next are computed. At most one close runs: the next photo's raster waits for
+    the one before (``close``), and leaving the ``with`` block waits for the last; a failed close is
+    raised there (the writer has deleted its file), and on an error every writer handed over is
+    still closed or aborted before the staging folder goes."""
+
+    def __init__(self):
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="aerotri-ortho-close")
+        self._pending: Future | None = None
+
+    def close(self, writer: GeoTiffWriter) -> None:
+        try:
+            self.wait()
+        except BaseException:
+            writer.abort()  # the one before failed: this one is not finished either
+            raise
+        self._pending = self._pool.submit(writer.close)
+
+    def wait(self) -> None:
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
+
+    def __enter__(self) -> _Closer:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if exc_type is None:
+                self.wait()
+        finally:
+            self._pool.shutdown(wait=True)  # an error elsewhere: the close in flight finishes (or fails) first
+
+
 class _Context:
     """What the blocks of a run share: the request, the surface, the photos' projectors."""
 
@@ -549,11 +588,14 @@ class _Context:
         return data, _alpha(good, (bh, bw)), int(good.sum()), b.projection, b.no_height_px
 
     def write_photo(self, path: Path, display: Path, grid: GridSpec, p: str, wkt: str,
-                    stats: _Stats) -> tuple[float, int]:
-        """Write one photo's raster: (the fraction of its grid with data, its pixels without height)."""
+                    stats: _Stats) -> tuple[float, int, GeoTiffWriter]:
+        """Write the blocks of one photo's raster: (the fraction of its grid with data, its pixels
+        without height, the writer). The caller closes the writer (its overviews and the last
+        tiles: ``_Closer``); on an error or a cancel here the file is deleted."""
         pr = self.projectors[p]
         seen = [0, 0]
-        with self._writer(path, display, grid, wkt, pr.scan.n_bands, pr.scan.dtype) as w:
+        w = self._writer(path, display, grid, wkt, pr.scan.n_bands, pr.scan.dtype)
+        try:
             def consume(job, result):
                 data, alpha, n_good, proj, n_none = result
                 w.write(job[2], job[3], data, alpha=alpha)
@@ -565,7 +607,10 @@ class _Context:
             self.run.in_order(((p, grid, *b) for b in _blocks(grid, self.run.r.block_px)), self._photo_block,
                               consume)
             self.run.check_cancel()
-        return seen[0] / float(grid.width * grid.height), seen[1]
+        except BaseException:
+            w.abort()
+            raise
+        return seen[0] / float(grid.width * grid.height), seen[1], w
 
     # --- the mosaic from the photo rasters (no second resampling) ---------------------------
 

@@ -139,6 +139,29 @@ def layer_node_centre(name: str) -> list[int] | None:
     return [p.x(), p.y()]
 
 
+def under(x: int, y: int) -> dict:
+    """What would take a click at screen (x, y): the widget there and its parents, and whatever grabs
+    the mouse or the keyboard (a popup, a modal dialog, a grabber) — a session's diagnosis of a
+    click that did not take."""
+    from qgis.PyQt.QtGui import QCursor
+
+    w = QApplication.widgetAt(x, y)
+    chain = []
+    while w is not None:
+        chain.append(f"{w.metaObject().className()}:{w.objectName()}")
+        w = w.parentWidget()
+
+    def name(v):
+        return None if v is None else f"{v.metaObject().className()}:{v.objectName()}:{v.windowTitle()}"
+
+    pos = QCursor.pos()
+    return {"at": chain, "cursor": [pos.x(), pos.y()], "mouse_grabber": name(QWidget.mouseGrabber()),
+            "keyboard_grabber": name(QWidget.keyboardGrabber()), "popup": name(QApplication.activePopupWidget()),
+            "modal": name(QApplication.activeModalWidget()), "active_window": name(QApplication.activeWindow()),
+            "focus": name(QApplication.focusWidget()),
+            "top_levels": [name(t) for t in QApplication.topLevelWidgets() if t.isVisible()]}
+
+
 def collapsed_ancestor(name: str) -> str | None:
     """The name of the outermost collapsed group above the layer ``name``; None when its row shows."""
     view = iface_().layerTreeView()

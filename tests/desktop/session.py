@@ -493,7 +493,13 @@ class Session:
             d.click(*self.ask("result = layer_node_centre('Archive roll 7')"))
             d.key("Down")
             if active() != "ground points":
-                raise SystemExit("the click on 'ground points' in the Layers panel did not select it")
+                at = self.ask("result = layer_node_centre('ground points')")
+                probe = self.ask(f"result = under({at[0]}, {at[1]})") if at else None
+                window = subprocess.run(["xdotool", "getactivewindow", "getwindowname"], capture_output=True,
+                                        text=True, env=d.env).stdout.strip()
+                self.numbers["click_not_taken"] = {"row": at, "under": probe, "x_active_window": window}
+                raise SystemExit(f"the click on 'ground points' in the Layers panel did not select it: the row at "
+                                 f"{at}; there: {probe}; X's active window {window!r}")
             self.numbers["ground_points_selected_by_key"] = True
         d.key("F6")
         table = "top('QgsAttributeTableDialog')"
