@@ -124,18 +124,48 @@ def open_list_item_centre(text: str) -> list[int] | None:
     return None
 
 
-def layer_node_centre(name: str) -> list[int] | None:
-    """The centre on the screen of a layer's (or group's) row in the Layers panel."""
+def _view_index(view, node):
+    """The index of a layer tree node in the Layers panel's own model: since QGIS 3.18 the view shows
+    a proxy (``QgsLayerTreeProxyModel``) of the layer tree model, whose indexes the view does not
+    know (their visualRect is empty, isExpanded false)."""
+    if hasattr(view, "node2index"):
+        return view.node2index(node)
+    return view.layerTreeModel().node2index(node)
+
+
+def layer_node_rect(name: str) -> dict | None:
+    """Where a layer's (or group's) row of the Layers panel is, in the panel's viewport: its rectangle
+    (x, y, width, height), the viewport's width and the tree's indentation; None without such a node."""
     view = iface_().layerTreeView()
     root = QgsProject.instance().layerTreeRoot()
     nodes = [n for n in root.findLayers() if n.name() == name] or [g for g in root.findGroups(True) if g.name() == name]
     if not nodes:
         return None
-    index = view.layerTreeModel().node2index(nodes[0])
+    index = _view_index(view, nodes[0])
     view.scrollTo(index)
     QCoreApplication.processEvents()  # the scroll and a pending relayout done before the row is read
     r = view.visualRect(index)
-    p = view.viewport().mapToGlobal(r.center())
+    return {"rect": [r.x(), r.y(), r.width(), r.height()], "valid": r.isValid() and r.height() > 0,
+            "viewport_width": view.viewport().width(), "indentation": view.indentation()}
+
+
+def layer_node_centre(name: str, part: str = "name") -> list[int] | None:
+    """A point on the screen of a layer's (or group's) row in the Layers panel, where a person clicks:
+    on its name (``name``: past the check box and the icon, never beyond the panel's edge: the row of
+    a tree is as wide as its widest row) or on a group's expand arrow (``arrow``); None when the row
+    does not show (inside a collapsed group) or there is no such node."""
+    from qgis.PyQt.QtCore import QPoint
+
+    where = layer_node_rect(name)
+    if where is None or not where["valid"]:
+        return None
+    x, y, w, h = where["rect"]
+    if part == "arrow":
+        px = x - where["indentation"] // 2
+    else:
+        px = min(x + 60, x + w - 2)
+    px = max(1, min(px, where["viewport_width"] - 2))
+    p = iface_().layerTreeView().viewport().mapToGlobal(QPoint(px, y + h // 2))
     return [p.x(), p.y()]
 
 
@@ -174,7 +204,7 @@ def collapsed_ancestor(name: str) -> str | None:
         chain.append(parent)
         parent = parent.parent()
     for group in reversed(chain):
-        if not view.isExpanded(view.layerTreeModel().node2index(group)):
+        if not view.isExpanded(_view_index(view, group)):
             return group.name()
     return None
 

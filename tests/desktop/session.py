@@ -22,9 +22,10 @@ screen in ``--out``:
 10. orthorectified from the Processing toolbox's dialog (PROJECT and SOLUTION offered);
 11. a control point made a check point in the attribute table, and *Solve again*;
 12. the QGIS project saved, QGIS quit, and the project reopened in a fresh QGIS;
-13. another project opened in the dock (its file dialog): a rendered block georeferenced by
-    ``aerotri measure control`` (run on the command line while the session goes on), its
-    automatic control read, one point accepted, one rejected, one moved with a click.
+13. the Processing Toolbox closed to make room, another project opened in the dock (its file
+    dialog): a rendered block georeferenced by ``aerotri measure control`` (run on the command
+    line while the session goes on), its automatic control read, one point accepted, one
+    rejected, one moved with a click.
 
 After every step the operator's layers are still in the project (or the session stops there).
 ``session.json`` and ``session.md`` in ``--out`` list the screenshots with what each shows and
@@ -100,6 +101,7 @@ class Session:
 
     def reveal(self, code: str) -> None:
         """Scroll (with the wheel, as a person) until the widget is inside its scroll area's view."""
+        last, still = None, 0
         for _ in range(30):
             state = self.ask(f"result = scroll_state({code})")
             if state is None:
@@ -107,6 +109,11 @@ class Session:
             (vx, vy, vw, vh), (x, y, w, h) = state
             if y >= vy and y + h <= vy + vh:
                 return
+            still = still + 1 if state == last else 0
+            if still >= 3:  # the wheel moves nothing: say where, rather than click beside the widget
+                raise SystemExit(f"cannot scroll {code} into view: it is at y {y}–{y + h}, its scroll area's view "
+                                 f"at y {vy}–{vy + vh} and the wheel does not move it")
+            last = state
             self.d.wheel(vx + vw // 2, vy + vh // 2, -2 if y + h > vy + vh else 2)
 
     def menu(self, *path: str) -> None:
@@ -478,14 +485,21 @@ class Session:
             group = self.ask("result = collapsed_ancestor('ground points')")
             if group is None:
                 break
-            self.numbers["expanded_a_collapsed_group"] = group
-            d.click(*self.ask(f"result = layer_node_centre({group!r})"))
-            d.key("Right")  # the Layers panel is a tree: → opens the group
+            self.numbers.setdefault("expanded_collapsed_groups", []).append(
+                {"group": group, "row": self.ask(f"result = layer_node_rect({group!r})")})
+            d.click(*self.ask(f"result = layer_node_centre({group!r}, 'arrow')"))  # its ▸ arrow opens it
+            time.sleep(0.5)
+
         def active():
             return self.ask("result = iface.activeLayer().name() if iface.activeLayer() else None")
 
         for _ in range(3):  # the panel may still scroll after the groups open: its row asked for again
-            d.click(*self.ask("result = layer_node_centre('ground points')"))
+            at = self.ask("result = layer_node_centre('ground points')")
+            if at is None:
+                raise SystemExit("the row of 'ground points' does not show in the Layers panel after its groups "
+                                 f"were opened: {self.ask('result = tree()')}; "
+                                 f"{self.ask('result = layer_node_rect(' + repr('ground points') + ')')}")
+            d.click(*at)
             time.sleep(0.5)
             if active() == "ground points":
                 break
@@ -670,6 +684,15 @@ result = [p.x(), p.y()]
         if self.ask("result = plugin().dialog is not None and plugin().dialog.isVisible()"):
             self.click_widget("[b for b in plugin().dialog.buttons.buttons() "
                               "if b.text().replace('&', '') == 'Close'][0]")
+        # the reopened QGIS gives the docks of the right column equal heights: the comparator's task menu shows
+        # one row; as a person makes room, the Processing Toolbox (used, done with) is closed by its × button
+        toolbox = ("[w for w in iface.mainWindow().findChildren(__import__('qgis.PyQt.QtWidgets', fromlist=['x'])"
+                   ".QDockWidget) if w.windowTitle() == 'Processing Toolbox' and w.isVisible()]")
+        if self.ask(f"result = bool({toolbox})"):
+            d.click(*self.ask(f"result = centre({toolbox}[0].findChild(__import__('qgis.PyQt.QtWidgets', "
+                              "fromlist=['x']).QAbstractButton, 'qt_dockwidget_closebutton'))"))
+            time.sleep(0.5)
+            self.numbers["toolbox_closed_for_room"] = not self.ask(f"result = bool({toolbox})")
         self.menu("Plugins", "aerotri")  # the submenu: its item from the action's own menu
         d.click(*d.wait_for("ws = [w for w in plugin().comparator_action.associatedWidgets() if w.isVisible()]; "
                             "result = action_centre(ws[0], 'Comparator (measure on the scans)…') if ws else None",
