@@ -51,6 +51,42 @@ def click_run(dialog, qtbot) -> bool:
     return blocker.args[0]
 
 
+def click_solve_again(dialog, qtbot) -> None:
+    """Click Solve again; wait until the task has finished; it must have succeeded."""
+    with qtbot.waitSignal(dialog.controller.runFinished, timeout=RUN_TIMEOUT_MS) as blocker:
+        qtbot.mouseClick(dialog.solve_again_button, Qt.LeftButton)
+    assert blocker.args[0] is True, dialog.controller.last_error
+    qtbot.waitUntil(lambda: not dialog.controller.is_running(), timeout=RUN_TIMEOUT_MS)
+
+
+def set_point_type(points: QgsVectorLayer, point: str, kind: str, commit: bool = True) -> None:
+    """Edit the type of ``point`` in the ground points layer, as in its attribute table (committed
+    to the layer unless ``commit`` is False: left in its edit buffer)."""
+    assert points.startEditing()
+    fid = next(f.id() for f in points.getFeatures() if f["point"] == point)
+    assert points.changeAttributeValue(fid, points.fields().indexOf("type"), kind)
+    if commit:
+        assert points.commitChanges()
+
+
+def open_comparator(plugin, iface):
+    """The plugin's comparator dock, opened (the test iface has no removeDockWidget: a no-op)."""
+    if not hasattr(iface, "removeDockWidget"):
+        iface.removeDockWidget = lambda *args: None
+    plugin.show_comparator()
+    return plugin.comparator
+
+
+def floating_comparator(plugin, iface, qtbot, width: int, height: int):
+    """The comparator dock floated at ``width`` × ``height`` and shown."""
+    d = open_comparator(plugin, iface)
+    d.setFloating(True)
+    d.resize(width, height)
+    d.show()
+    qtbot.waitExposed(d)
+    return d
+
+
 def group_layers(name: str) -> dict[str, QgsVectorLayer]:
     group = QgsProject.instance().layerTreeRoot().findGroup(name)
     assert group is not None, f"no layer-tree group {name!r}"

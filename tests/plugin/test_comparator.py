@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plugin_helpers import read_csv
+from plugin_helpers import floating_comparator, read_csv
 from qgis.core import QgsFeature, QgsGeometry, QgsPointXY, QgsProject, QgsRasterLayer, QgsVectorLayer
 
 SHOTS = Path("/tmp/aerotri_comparator")
@@ -59,14 +59,7 @@ def project(rendered, tmp_path) -> tuple[Path, str]:
 
 @pytest.fixture()
 def dock(plugin, iface, qtbot):
-    if not hasattr(iface, "removeDockWidget"):
-        iface.removeDockWidget = lambda *args: None
-    plugin.show_comparator()
-    d = plugin.comparator
-    d.setFloating(True)
-    d.resize(1400, 820)
-    d.show()
-    qtbot.waitExposed(d)
+    d = floating_comparator(plugin, iface, qtbot, 1400, 820)
     SHOTS.mkdir(exist_ok=True)
     return d
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plugin_helpers import read_csv
+from plugin_helpers import floating_comparator, read_csv
 from qgis.PyQt.QtCore import QItemSelectionModel
 from test_comparator import SHOTS, wait_task
 
@@ -27,14 +27,7 @@ def strip(rendered_strip, tmp_path) -> Path:
 
 @pytest.fixture()
 def dock(plugin, iface, qtbot):
-    if not hasattr(iface, "removeDockWidget"):
-        iface.removeDockWidget = lambda *args: None
-    plugin.show_comparator()
-    d = plugin.comparator
-    d.setFloating(True)
-    d.resize(1400, 820)
-    d.show()
-    qtbot.waitExposed(d)
+    d = floating_comparator(plugin, iface, qtbot, 1400, 820)
     SHOTS.mkdir(exist_ok=True)
     return d
 

@@ -18,9 +18,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from plugin_helpers import RUN_TIMEOUT_MS, click_run, group_layers, open_dialog, project_name, read_csv
+from plugin_helpers import (
+    click_run,
+    click_solve_again,
+    floating_comparator,
+    group_layers,
+    open_dialog,
+    project_name,
+    read_csv,
+    set_point_type,
+)
 from qgis.core import QgsProject, QgsRasterLayer, QgsVectorLayer
-from qgis.PyQt.QtCore import Qt
 
 MARK_MM = 4.8  # the renderer's mark at 300 µm (16 px)
 TASK_MS = 300_000
@@ -76,15 +84,8 @@ def test_running_again_keeps_the_layers_the_user_added(plugin, qtbot, sample_cop
     users = [dem.id(), mine.id(), outside.id()]
 
     # Solve again (after a type change, as in the defect's report), then Run
-    points = group_layers(name)["ground points"]
-    assert points.startEditing()
-    fid = next(f.id() for f in points.getFeatures() if f["point"] == "12")
-    assert points.changeAttributeValue(fid, points.fields().indexOf("type"), "XYZ")
-    assert points.commitChanges()
-    with qtbot.waitSignal(dialog.controller.runFinished, timeout=RUN_TIMEOUT_MS) as blocker:
-        qtbot.mouseClick(dialog.solve_again_button, Qt.LeftButton)
-    assert blocker.args[0] is True, dialog.controller.last_error
-    qtbot.waitUntil(lambda: not dialog.controller.is_running(), timeout=RUN_TIMEOUT_MS)
+    set_point_type(group_layers(name)["ground points"], "12", "XYZ")
+    click_solve_again(dialog, qtbot)
     assert [project.mapLayer(i) is not None for i in users] == [True, True, True]
     assert click_run(dialog, qtbot) is True, dialog.controller.last_error
     assert [project.mapLayer(i) is not None for i in users] == [True, True, True]
@@ -106,15 +107,7 @@ def strip(rendered_strip, tmp_path) -> Path:
 
 @pytest.fixture()
 def dock(plugin, iface, qtbot):
-    if not hasattr(iface, "removeDockWidget"):
-        iface.removeDockWidget = lambda *args: None
-    plugin.show_comparator()
-    d = plugin.comparator
-    d.setFloating(True)
-    d.resize(1200, 800)
-    d.show()
-    qtbot.waitExposed(d)
-    return d
+    return floating_comparator(plugin, iface, qtbot, 1200, 800)
 
 
 def _wait(qtbot, dock) -> None:

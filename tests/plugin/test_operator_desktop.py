@@ -15,7 +15,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomllib
-from plugin_helpers import REPO, RUN_TIMEOUT_MS, click_run, core_env, group_layers, open_dialog, project_name, read_csv
+from plugin_helpers import (
+    REPO,
+    click_run,
+    click_solve_again,
+    core_env,
+    group_layers,
+    open_comparator,
+    open_dialog,
+    project_name,
+    read_csv,
+)
 from qgis.core import (
     Qgis,
     QgsApplication,
@@ -48,13 +58,6 @@ def _run_dialog(plugin, qtbot, project: Path, out: Path):
     dialog.output_dir.setFilePath(str(out))
     assert click_run(dialog, qtbot) is True, dialog.controller.last_error
     return dialog
-
-
-def _solve_again(dialog, qtbot) -> None:
-    with qtbot.waitSignal(dialog.controller.runFinished, timeout=RUN_TIMEOUT_MS) as blocker:
-        qtbot.mouseClick(dialog.solve_again_button, Qt.LeftButton)
-    assert blocker.args[0] is True, dialog.controller.last_error
-    qtbot.waitUntil(lambda: not dialog.controller.is_running(), timeout=RUN_TIMEOUT_MS)
 
 
 def gpkg_srs(path: Path) -> dict[str, tuple[int, str]]:
@@ -121,7 +124,7 @@ def test_results_geopackage_carries_the_project_crs(plugin, qtbot, sample_copy, 
     _draw(layers, crs)
     _use_on_gui_thread("LOCAL" if local else "EPSG:32616")
     assert pool.waitForDone(30_000)  # the run's worker thread retires (in the desktop: after 30 s idle)
-    _solve_again(dialog, qtbot)
+    click_solve_again(dialog, qtbot)
     again = gpkg_srs(gpkg)
     assert set(again) == {"points", "photos", "footprints", "residual_vectors"}
     for srs in (first, again):
@@ -165,13 +168,10 @@ def test_a_result_file_without_the_project_crs_is_refused(plugin, tmp_path):
 def test_one_aerotri_project_per_qgis_project(plugin, iface, qtbot, rendered_strip, tmp_path):
     """Opened once in the dock: offered in the dialog and the Processing dialogs; saved with the
     QGIS project and back after reopening it."""
-    if not hasattr(iface, "removeDockWidget"):
-        iface.removeDockWidget = lambda *args: None
     strip = tmp_path / "strip"
     shutil.copytree(rendered_strip, strip)
     path = str((strip / "project.toml").resolve())
-    plugin.show_comparator()
-    assert plugin.comparator.open_project(path)
+    assert open_comparator(plugin, iface).open_project(path)
     dialog = open_dialog(plugin)
     assert dialog.project_file.filePath() == path
     alg = QgsApplication.processingRegistry().createAlgorithmById("aerotri:orthorectify")
@@ -202,10 +202,7 @@ def test_one_aerotri_project_per_qgis_project(plugin, iface, qtbot, rendered_str
 @pytest.fixture()
 def docked(plugin, iface, qtbot):
     """The dock in a main window 1600 × 1000, docked at the right and 400 px wide, as beside a map."""
-    if not hasattr(iface, "removeDockWidget"):
-        iface.removeDockWidget = lambda *args: None
-    plugin.show_comparator()
-    dock = plugin.comparator
+    dock = open_comparator(plugin, iface)
     window = QMainWindow()
     window.setCentralWidget(QVBoxLayoutWidget())
     window.addDockWidget(Qt.RightDockWidgetArea, dock)

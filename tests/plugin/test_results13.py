@@ -18,11 +18,13 @@ from plugin_helpers import (
     REPO,
     RUN_TIMEOUT_MS,
     click_run,
+    click_solve_again,
     core_env,
     group_layers,
     open_dialog,
     project_name,
     read_csv,
+    set_point_type,
 )
 from qgis.core import (
     Qgis,
@@ -35,7 +37,7 @@ from qgis.core import (
     QgsRectangle,
     QgsVectorLayer,
 )
-from qgis.PyQt.QtCore import QSize, Qt
+from qgis.PyQt.QtCore import QSize
 from qgis.PyQt.QtGui import QColor
 from test_dialog import clear_messages, messages
 
@@ -146,9 +148,7 @@ def test_running_again_replaces_the_group_and_asks_when_edited(plugin, iface, qt
 
     points = second["ground points"]
     points_id = points.id()
-    assert points.startEditing()
-    fid = next(f.id() for f in points.getFeatures() if f["point"] == "12")
-    points.changeAttributeValue(fid, points.fields().indexOf("type"), "XYZ")  # left uncommitted
+    set_point_type(points, "12", "XYZ", commit=False)  # left uncommitted
     asked = []
     runner = sys.modules["aerotri.gui.runner"]
     monkeypatch.setattr(runner, "ask_replace", lambda parent, group, what: asked.append(what) or False)
@@ -174,15 +174,9 @@ def test_check_point_to_xyz_and_solve_again(plugin, iface, qtbot, sample_copy, t
     name = project_name(sample_copy)
     points = group_layers(name)["ground points"]
     old_ids = {layer.id() for layer in group_layers(name).values()}
-    assert points.startEditing()
-    fid = next(f.id() for f in points.getFeatures() if f["point"] == "12")
-    assert points.changeAttributeValue(fid, points.fields().indexOf("type"), "XYZ")
-    assert points.commitChanges()
+    set_point_type(points, "12", "XYZ")
 
-    with qtbot.waitSignal(dialog.controller.runFinished, timeout=RUN_TIMEOUT_MS) as blocker:
-        qtbot.mouseClick(dialog.solve_again_button, Qt.LeftButton)
-    assert blocker.args[0] is True, dialog.controller.last_error
-    qtbot.waitUntil(lambda: not dialog.controller.is_running(), timeout=RUN_TIMEOUT_MS)
+    click_solve_again(dialog, qtbot)
     new = group_layers(name)
     assert not old_ids & {layer.id() for layer in new.values()}  # the group's layers were replaced
     assert len([g for g in QgsProject.instance().layerTreeRoot().children() if g.name() == name]) == 1
