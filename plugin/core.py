@@ -96,6 +96,11 @@ def relative_path(path, base_dir) -> str:
     return module("project.document").relative_path(path, base_dir)
 
 
+def set_strips(document: dict, strips: list[dict]) -> None:
+    """The strips into a project document: one as ``[strip]``, several as ``[[strips]]``."""
+    module("project.document").set_strips(document, strips)
+
+
 def write_project_toml(data: dict, path, comments=()):
     """Write a project document as TOML, atomically. :raises AerotriError: names the folder."""
     return module("project.toml_writer").write_project_toml(data, path, comments)
@@ -283,7 +288,7 @@ __all__ = [
     "import_project", "load_document", "missing_dependency", "module", "photos_in_image_points", "read_fiducials_mm",
     "read_project", "relative_path", "replace_control", "run", "solve", "with_absolute_paths", "write_outputs",
     "commit_outputs",
-    "write_project_toml", "open_scan", "read_scan_project", "measure_api", "record_point",
+    "write_project_toml", "set_strips", "open_scan", "read_scan_project", "measure_api", "record_point",
     "write_fiducial_table", "image_point_rows", "record_request", "measure_choices",
     "nice_factor", "new_project", "new_project_request", "certificate", "read_distortion_table", "scan_files",
     "control_rows", "backup_table", "crs_wkt", "run_folder_from_solution", "read_auto_control",

@@ -52,6 +52,17 @@ def relative_path(path, base_dir) -> str:
     return Path(rel).as_posix()
 
 
+def set_strips(document: dict, strips: list[dict]) -> None:
+    """Put the strips (each a dict with ``name``, ``photos``, heights) into a project document as the
+    reader takes them: one strip as ``[strip]`` (its name dropped), several as ``[[strips]]``."""
+    if len(strips) == 1:
+        strip = dict(strips[0])
+        strip.pop("name", None)
+        document["strip"] = strip
+    else:
+        document["strips"] = strips
+
+
 def is_path_key(section: str, key: str) -> bool:
     """Whether ``key`` of table ``section`` names a file: every key of ``[measurements]``,
     ``file``, and any key ending in ``_file`` or ``_path``."""

@@ -37,7 +37,7 @@ from pathlib import Path
 
 from ..atomic import write_text_files
 from ..errors import InputError
-from .document import relative_path
+from .document import relative_path, set_strips
 from .reader import read_cameras, read_strips
 from .table_preview import natural_key
 from .tables import read_table
@@ -286,12 +286,7 @@ def new_project(request: NewProjectRequest) -> NewProjectResult:
                   "control": {"file": "control.csv"}}
     if index_rows:
         data["measurements"]["photos"] = "photos.csv"
-    if len(strips) == 1:
-        strip = dict(strips[0])
-        strip.pop("name")
-        data["strip"] = strip
-    else:
-        data["strips"] = strips
+    set_strips(data, strips)
     data["photos"] = {"images": images}
     read_cameras(data, path.name)  # the reader's checks and messages for the certificate's fields
     read_strips(data, path.name)

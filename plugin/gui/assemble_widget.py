@@ -30,7 +30,14 @@ from qgis.PyQt.QtWidgets import (
     QWidget,
 )
 
-from ..core import AerotriError, photos_in_image_points, read_fiducials_mm, relative_path, write_project_toml
+from ..core import (
+    AerotriError,
+    photos_in_image_points,
+    read_fiducials_mm,
+    relative_path,
+    set_strips,
+    write_project_toml,
+)
 from ..qgis_io.control_layer import ControlFields, ControlLayerError, control_rows, write_control_csv
 from .strips_widget import StripsError, StripsWidget
 
@@ -378,12 +385,7 @@ class AssembleWidget(QTabWidget):
             "measurements": measurements,
             "control": {"file": self._control_file(base, crs_value)},
         }
-        if len(strips) == 1:
-            strip = dict(strips[0])
-            strip.pop("name")
-            data["strip"] = strip
-        else:
-            data["strips"] = strips
+        set_strips(data, strips)
         data["corrections"] = {"refraction": self.refraction.isChecked(),
                                "earth_curvature": self.curvature.isChecked()}
         data["weights"] = {"image_um": self.sigma_image.value(), "control_xy_m": self.sigma_xy.value(),
