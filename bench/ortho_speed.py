@@ -44,11 +44,13 @@ from pathlib import Path
 
 import numpy as np
 
+from aerotri_core.raster.gdal_raster import DEFLATE_LEVEL
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SOURCE = Path("/tmp/w/b15")
 GEOLOC_STEP_PX = 16
-CREATION = ["TILED=YES", "BLOCKXSIZE=256", "BLOCKYSIZE=256", "COMPRESS=DEFLATE", "PREDICTOR=2", "ZLEVEL=1",
-            "BIGTIFF=IF_SAFER", "INTERLEAVE=PIXEL"]  # aerotri's defaults (raster.gdal_raster.DEFLATE_LEVEL = 1)
+CREATION = ["TILED=YES", "BLOCKXSIZE=256", "BLOCKYSIZE=256", "COMPRESS=DEFLATE", "PREDICTOR=2",
+            f"ZLEVEL={DEFLATE_LEVEL}", "BIGTIFF=IF_SAFER", "INTERLEAVE=PIXEL"]  # aerotri's defaults
 TILE = 48
 TILE_STRIDE = 20  # every 20th tile each way: ~500 tiles of a 15 000² orthophoto
 
@@ -155,7 +157,7 @@ def gdalwarp_cmds(vrt: Path, grid: dict, gsd: float, crs: str, out: Path, thread
     cmd += [str(vrt), str(out)]
     from aerotri_core.raster.gdal_raster import overview_factors
 
-    addo = ["gdaladdo", "-q", "-r", "average", "--config", "ZLEVEL_OVERVIEW", "1"]
+    addo = ["gdaladdo", "-q", "-r", "average", "--config", "ZLEVEL_OVERVIEW", str(DEFLATE_LEVEL)]
     if threads > 1:
         addo += ["--config", "GDAL_NUM_THREADS", str(threads)]
     addo += [str(out)] + [str(f) for f in overview_factors(w, h)]
