@@ -239,8 +239,8 @@ def scan_to_screen(view, x: float, y: float) -> list[int]:
 
 
 def scroll_state(w) -> list | None:
-    """[the rectangle of the viewport of the scroll area ``w`` lies in, ``w``'s rectangle] on the
-    screen; None when no scroll area holds it."""
+    """[the rectangle of the viewport of the scroll area ``w`` lies in, ``w``'s rectangle, the area's
+    vertical scroll bar's (None when hidden)] on the screen; None when no scroll area holds it."""
     from qgis.PyQt.QtWidgets import QAbstractScrollArea
 
     parent = w.parentWidget()
@@ -248,7 +248,8 @@ def scroll_state(w) -> list | None:
         parent = parent.parentWidget()
     if parent is None or parent.metaObject().className() in ("QgsMapCanvas",):
         return None
-    return [rect(parent.viewport()), rect(w)]
+    bar = parent.verticalScrollBar()
+    return [rect(parent.viewport()), rect(w), rect(bar) if bar.isVisible() else None]
 
 
 def plugin():

@@ -106,7 +106,7 @@ class Session:
             state = self.ask(f"result = scroll_state({code})")
             if state is None:
                 return
-            (vx, vy, vw, vh), (x, y, w, h) = state
+            (vx, vy, vw, vh), (x, y, w, h), bar = state
             if y >= vy and y + h <= vy + vh:
                 return
             still = still + 1 if state == last else 0
@@ -114,7 +114,9 @@ class Session:
                 raise SystemExit(f"cannot scroll {code} into view: it is at y {y}–{y + h}, its scroll area's view "
                                  f"at y {vy}–{vy + vh} and the wheel does not move it")
             last = state
-            self.d.wheel(vx + vw // 2, vy + vh // 2, -2 if y + h > vy + vh else 2)
+            # over the scroll bar, as a person does over a form: the wheel over a field would change its value
+            wx, wy = (bar[0] + bar[2] // 2, bar[1] + bar[3] // 2) if bar else (vx + vw // 2, vy + vh // 2)
+            self.d.wheel(wx, wy, -2 if y + h > vy + vh else 2)
 
     def menu(self, *path: str) -> None:
         """Open a menu of the main window's menu bar and choose an item (nested menus too)."""
@@ -464,11 +466,16 @@ class Session:
         self.numbers["ortho_offered"] = offered
         self.choose(f"{wrappers}['DEM'].wrappedWidget()", "dem")
         self.fill(f"{wrappers}['GSD'].wrappedWidget()", "2")
+        self.fill(f"{wrappers}['DEFLATE_LEVEL'].wrappedWidget()", "6")  # GDAL's usual level, not the default 1
         self.step("14_orthorectify_dialog", f"Processing toolbox ▸ aerotri ▸ Orthorectify: PROJECT and SOLUTION "
-                  f"offered ({offered[0]}, {offered[1]}); the operator's DEM chosen, GSD 2 m")
+                  f"offered ({offered[0]}, {offered[1]}); the operator's DEM chosen, GSD 2 m, DEFLATE level 6")
         self.click_widget(f"{dlg}.runButton()")
         d.wait_for("result = any(n == 'orthophoto mosaic' for n in layers().values())", timeout=900)
         time.sleep(2)
+        report = json.loads((self.work / "ortho" / "ortho.json").read_text(encoding="utf-8"))
+        self.numbers["ortho_compression"] = report["compression"]
+        if report["compression"] != {"method": "deflate", "jpeg_quality": None, "deflate_level": 6}:
+            raise SystemExit(f"the DEFLATE level typed in the dialog did not reach the run: {report['compression']}")
         self.step("15_orthorectified", "the algorithm's log; the mosaic and the seamlines loaded into the group "
                   "'Archive roll 7: orthophotos', styled (no stretch, outlines)")
         self.click_widget(f"[b for b in {dlg}.findChildren(__import__('qgis.PyQt.QtWidgets', fromlist=['x'])"
